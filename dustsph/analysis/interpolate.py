@@ -1,0 +1,466 @@
+"""SPH kernel interpolation of particle data onto grids (as SPLASH and sarracen do, not particle counting).
+
+References: Price 2007, PASA 24, 159 (SPLASH: slices, column maps, the column-integrated kernel);
+Harris & Tricco 2023, JOSS 8, 5263 (sarracen: ``interpolate_3d_cross``, ``interpolate_3d``).
+The kernel is the M4 cubic spline of :mod:`dustsph.kernel` (support 2h, 3D normalisation 1/(pi h^3)).
+
+Every routine returns ``sum_b w_b K_b(target)`` for per-particle weights ``w_b`` (one or several columns):
+
+- ``w_b = m_b`` gives a density (rho, or Sigma for column maps);
+- ``w_b = m_b A_b / rho_b`` gives the standard SPH interpolant of a field A;
+- ``w_b = m_b A_b``, divided by the density sum, gives a mass-weighted (normalised) mean of A, which reproduces
+  a constant field exactly; :mod:`dustsph.analysis.reduce` uses it for velocities.
+
+Kernels K:
+
+- points / slices: K = W(|r - r_b|, h_b) evaluated at the target point;
+- column maps: K = (1 / (pi h^2)) F0(q), F0(q) = int w(sqrt(q^2 + t^2)) dt, the line-of-sight integral of W
+  (tabulated once to ~1e-9, interpolated linearly);
+- azimuthal averages at (R, z): K = (1/2pi) int_0^2pi W(|r(R, phi, z) - r_b|, h_b) dphi, computed exactly for
+  every particle by Gauss-Legendre quadrature in phi over the part of the ring inside the kernel support, split
+  where q = 1 so each piece is smooth (exact to ~1e-8, independent of where the particles sit in phi);
+- azimuthal column averages at R: the same ring average of the column kernel (surface densities), together with
+  its z^2 moment, int z^2 W dz = (z_b^2 F0(q) + h_b^2 F2(q)) / (pi h_b^2), F2(q) = int t^2 w dt.
+
+Parallelism is gather form only: the targets are grouped in rows, a serial pass lists for every row the particles
+whose support reaches it (in particle order), and ``prange`` runs over rows, each output element being summed by
+one thread in a fixed order. Results are therefore identical for any number of threads.
+
+Grid values are point samples of the interpolated field: where the grid spacing is coarser than h they are still
+correct values at the grid points, but integrals over the grid (masses) need a spacing of about h/2 or finer.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba import prange
+
+from ..kernel import kernel_w, w_shape
+
+__all__ = [
+    "azimuthal_average",
+    "azimuthal_column",
+    "slice_map",
+    "column_map",
+    "interpolate_points",
+    "column_kernel",
+    "INTERPOLATORS",
+    "get_interpolator",
+]
+
+# ------------------------------------------------------------------------------------------------------------
+# column-integrated kernel tables F0(q), F2(q) on q in [0, 2]
+# ------------------------------------------------------------------------------------------------------------
+_NTAB = 4001
+_QTAB_MAX = 2.0
+
+
+def _w_shape_np(q):
+    q = np.asarray(q, dtype=np.float64)
+    out = np.zeros_like(q)
+    a = q < 1.0
+    out[a] = 1.0 - 1.5 * q[a] ** 2 + 0.75 * q[a] ** 3
+    b = (q >= 1.0) & (q < 2.0)
+    out[b] = 0.25 * (2.0 - q[b]) ** 3
+    return out
+
+
+def _build_column_tables(n: int = _NTAB):
+    """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt, by piecewise Gauss-Legendre."""
+    q = np.linspace(0.0, _QTAB_MAX, n)
+    x, wgl = np.polynomial.legendre.leggauss(40)
+    f0 = np.zeros(n)
+    f2 = np.zeros(n)
+    for i, qi in enumerate(q):
+        tmax = math.sqrt(max(4.0 - qi * qi, 0.0))
+        pieces = [(0.0, math.sqrt(1.0 - qi * qi)), (math.sqrt(1.0 - qi * qi), tmax)] if qi < 1.0 else [(0.0, tmax)]
+        for a, b in pieces:
+            if b <= a:
+                continue
+            t = a + (b - a) * 0.5 * (x + 1.0)
+            ww = wgl * 0.5 * (b - a)
+            wv = _w_shape_np(np.sqrt(qi * qi + t * t))
+            f0[i] += 2.0 * np.sum(ww * wv)
+            f2[i] += 2.0 * np.sum(ww * t * t * wv)
+    return f0, f2
+
+
+_F0TAB, _F2TAB = _build_column_tables()
+_DQTAB = _QTAB_MAX / (_NTAB - 1)
+
+
+def column_kernel(q):
+    """Dimensionless column kernel F0(q): int W dz = F0(R_xy / h) / (pi h^2). Vectorised (numpy)."""
+    return np.interp(np.asarray(q, dtype=np.float64), np.linspace(0.0, _QTAB_MAX, _NTAB), _F0TAB, right=0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def _tab(tab, q, dq):
+    if q >= 2.0:
+        return 0.0
+    x = q / dq
+    i = int(x)
+    if i >= len(tab) - 1:
+        return 0.0
+    f = x - i
+    return tab[i] * (1.0 - f) + tab[i + 1] * f
+
+
+def _gauss_unit(n: int):
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    return np.ascontiguousarray(0.5 * (x + 1.0)), np.ascontiguousarray(0.5 * w)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# numba kernels (arrays and scalars only)
+# ------------------------------------------------------------------------------------------------------------
+@nb.njit(cache=True)
+def _row_candidates(rows, coord, reach):
+    """CSR lists: for each row value (ascending), the particles b with |rows[i] - coord[b]| <= reach[b]."""
+    nrow = len(rows)
+    n = len(coord)
+    lo = np.empty(n, np.int64)
+    hi = np.empty(n, np.int64)
+    counts = np.zeros(nrow + 1, np.int64)
+    for b in range(n):
+        lo[b] = np.searchsorted(rows, coord[b] - reach[b])  # first row >= c - reach
+        hi[b] = np.searchsorted(rows, coord[b] + reach[b], side="right")  # first row > c + reach
+        for i in range(lo[b], hi[b]):
+            counts[i + 1] += 1
+    offsets = np.cumsum(counts)
+    fill = offsets[:-1].copy()
+    cand = np.empty(offsets[-1], np.int64)
+    for b in range(n):
+        for i in range(lo[b], hi[b]):
+            cand[fill[i]] = b
+            fill[i] += 1
+    return offsets, cand
+
+
+@nb.njit(cache=True, inline="always")
+def _gl_piece(base, rr, hb, p0, p1, xq, wq):
+    """int_{p0}^{p1} w(sqrt(base - 2 rr cos phi) / h) dphi by Gauss-Legendre."""
+    s = 0.0
+    dp = p1 - p0
+    for k in range(len(xq)):
+        phi = p0 + dp * xq[k]
+        d2 = base - 2.0 * rr * math.cos(phi)
+        if d2 < 0.0:
+            d2 = 0.0
+        s += wq[k] * w_shape(math.sqrt(d2) / hb)
+    return s * dp
+
+
+@nb.njit(cache=True)
+def _ring_w(R, z, Rb, zb, hb, xq, wq):
+    """(1/2pi) int_0^2pi W(|r(R,phi,z) - r_b|, h_b) dphi, exact up to the quadrature (split at q = 1)."""
+    dz = z - zb
+    h2 = hb * hb
+    base = R * R + Rb * Rb + dz * dz
+    rr = R * Rb
+    if rr <= 1e-14 * base:  # target or particle on the axis: the distance does not depend on phi
+        return kernel_w(math.sqrt(base), hb)
+    c2 = (base - 4.0 * h2) / (2.0 * rr)
+    if c2 >= 1.0:
+        return 0.0
+    pmax = math.pi if c2 <= -1.0 else math.acos(c2)
+    c1 = (base - h2) / (2.0 * rr)
+    if c1 >= 1.0 or c1 <= -1.0:  # q > 1 (or q < 1) on the whole arc: one smooth piece
+        s = _gl_piece(base, rr, hb, 0.0, pmax, xq, wq)
+    else:
+        p1 = math.acos(c1)
+        s = _gl_piece(base, rr, hb, 0.0, p1, xq, wq) + _gl_piece(base, rr, hb, p1, pmax, xq, wq)
+    return s / (math.pi * math.pi * h2 * hb)  # (1/pi) * s * 1/(pi h^3)
+
+
+@nb.njit(cache=True)
+def _ring_col(R, Rb, hb, xq, wq, f0tab, f2tab, dq):
+    """Ring averages (1/2pi) int dphi of F0(q) and F2(q) (q in the plane); returns (avg F0, avg F2)."""
+    base = R * R + Rb * Rb
+    rr = R * Rb
+    h2 = hb * hb
+    if rr <= 1e-14 * (base + h2):
+        q = math.sqrt(base) / hb
+        return _tab(f0tab, q, dq), _tab(f2tab, q, dq)
+    c2 = (base - 4.0 * h2) / (2.0 * rr)
+    if c2 >= 1.0:
+        return 0.0, 0.0
+    pmax = math.pi if c2 <= -1.0 else math.acos(c2)
+    s0 = 0.0
+    s2 = 0.0
+    for k in range(len(xq)):
+        phi = pmax * xq[k]
+        d2 = base - 2.0 * rr * math.cos(phi)
+        if d2 < 0.0:
+            d2 = 0.0
+        q = math.sqrt(d2) / hb
+        s0 += wq[k] * _tab(f0tab, q, dq)
+        s2 += wq[k] * _tab(f2tab, q, dq)
+    return s0 * pmax / math.pi, s2 * pmax / math.pi
+
+
+@nb.njit(parallel=True, cache=True)
+def _azimuthal_average(Rg, zg, Rb, zb, hb, weights, xq, wq, offsets, cand):
+    nR = len(Rg)
+    nz = len(zg)
+    nw = weights.shape[1]
+    out = np.zeros((nR, nz, nw))
+    for i in prange(nR):
+        R = Rg[i]
+        for c in range(offsets[i], offsets[i + 1]):
+            b = cand[c]
+            h = hb[b]
+            dR = R - Rb[b]
+            lim = 4.0 * h * h - dR * dR
+            for j in range(nz):
+                dz = zg[j] - zb[b]
+                if dz * dz >= lim:
+                    continue
+                wk = _ring_w(R, zg[j], Rb[b], zb[b], h, xq, wq)
+                if wk != 0.0:
+                    for k in range(nw):
+                        out[i, j, k] += wk * weights[b, k]
+    return out
+
+
+@nb.njit(parallel=True, cache=True)
+def _azimuthal_column(Rg, Rb, zb, hb, weights, xq, wq, offsets, cand, f0tab, f2tab, dq):
+    nR = len(Rg)
+    nw = weights.shape[1]
+    out0 = np.zeros((nR, nw))
+    out2 = np.zeros((nR, nw))
+    for i in prange(nR):
+        R = Rg[i]
+        for c in range(offsets[i], offsets[i + 1]):
+            b = cand[c]
+            h = hb[b]
+            a0, a2 = _ring_col(R, Rb[b], h, xq, wq, f0tab, f2tab, dq)
+            if a0 == 0.0 and a2 == 0.0:
+                continue
+            inv = 1.0 / (math.pi * h * h)
+            k0 = a0 * inv
+            k2 = (zb[b] * zb[b] * a0 + h * h * a2) * inv
+            for k in range(nw):
+                out0[i, k] += k0 * weights[b, k]
+                out2[i, k] += k2 * weights[b, k]
+    return out0, out2
+
+
+@nb.njit(parallel=True, cache=True)
+def _plane_map(ga, gb, c0, pa, pb, pc, hb, weights, offsets, cand, column, f0tab, dq):
+    """Slice (column=False: W at (a, b, c0)) or column map (column=True: integral of W along c)."""
+    na = len(ga)
+    nbr = len(gb)
+    nw = weights.shape[1]
+    out = np.zeros((na, nbr, nw))
+    for j in prange(nbr):
+        for c in range(offsets[j], offsets[j + 1]):
+            b = cand[c]
+            h = hb[b]
+            db = gb[j] - pb[b]
+            s2 = db * db
+            if not column:
+                dc = c0 - pc[b]
+                s2 += dc * dc
+            r2max = 4.0 * h * h
+            if s2 >= r2max:
+                continue
+            reach = math.sqrt(r2max - s2)
+            i0 = np.searchsorted(ga, pa[b] - reach)
+            i1 = np.searchsorted(ga, pa[b] + reach, side="right")
+            for i in range(i0, i1):
+                da = ga[i] - pa[b]
+                d2 = s2 + da * da
+                if d2 >= r2max:
+                    continue
+                if column:
+                    wk = _tab(f0tab, math.sqrt(d2) / h, dq) / (math.pi * h * h)
+                else:
+                    wk = kernel_w(math.sqrt(d2), h)
+                for k in range(nw):
+                    out[i, j, k] += wk * weights[b, k]
+    return out
+
+
+@nb.njit(parallel=True, cache=True)
+def _points(tx, ty, tz, px_sorted, order, py, pz, hb, hmax, weights):
+    """Gather at arbitrary points; particles sorted by x, scanned within 2 h_max in x."""
+    npt = len(tx)
+    nw = weights.shape[1]
+    out = np.zeros((npt, nw))
+    for t in prange(npt):
+        i0 = np.searchsorted(px_sorted, tx[t] - 2.0 * hmax)
+        i1 = np.searchsorted(px_sorted, tx[t] + 2.0 * hmax, side="right")
+        for s in range(i0, i1):
+            b = order[s]
+            h = hb[b]
+            dx = tx[t] - px_sorted[s]
+            dy = ty[t] - py[b]
+            dz = tz[t] - pz[b]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 < 4.0 * h * h:
+                wk = kernel_w(math.sqrt(d2), h)
+                for k in range(nw):
+                    out[t, k] += wk * weights[b, k]
+    return out
+
+
+# ------------------------------------------------------------------------------------------------------------
+# public functions: check and convert inputs, call the kernels
+# ------------------------------------------------------------------------------------------------------------
+def _prep(pos, h, weights):
+    pos = np.ascontiguousarray(pos, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 3:
+        raise ValueError(f"pos must have shape (N, 3), got {pos.shape}")
+    n = len(pos)
+    h = np.ascontiguousarray(h, dtype=np.float64).reshape(-1)
+    if len(h) != n:
+        raise ValueError(f"h has {len(h)} entries for {n} particles")
+    w = np.asarray(weights, dtype=np.float64)
+    squeeze = w.ndim == 1
+    if w.ndim == 1:
+        w = w[:, None]
+    w = np.ascontiguousarray(w)
+    if w.ndim != 2 or w.shape[0] != n:
+        raise ValueError(f"weights must have shape (N,) or (N, k) with N = {n}, got {np.shape(weights)}")
+    if n and (not np.all(np.isfinite(pos)) or not np.all(np.isfinite(w))):
+        raise ValueError("positions and weights must be finite")
+    if n and (not np.all(np.isfinite(h)) or np.any(h <= 0)):
+        raise ValueError("smoothing lengths must be positive and finite")
+    return pos, h, w, squeeze
+
+
+def _grid(values, name):
+    g = np.ascontiguousarray(np.asarray(values, dtype=np.float64).reshape(-1))
+    if len(g) == 0:
+        raise ValueError(f"grid {name!r} is empty")
+    if not np.all(np.isfinite(g)):
+        raise ValueError(f"grid {name!r} has non-finite values")
+    if len(g) > 1 and np.any(np.diff(g) <= 0):
+        raise ValueError(f"grid {name!r} must be strictly increasing")
+    return g
+
+
+def azimuthal_average(pos, h, weights, R, z, n_quad: int = 8):
+    """Azimuthal averages <sum_b w_b W_b>_phi on the tensor grid (R, z).
+
+    Parameters
+    ----------
+    pos : (N, 3) array, particle positions (any length unit; R, z in the same unit).
+    h : (N,) array, smoothing lengths.
+    weights : (N,) or (N, k) array; ``m`` gives the azimuthally averaged density.
+    R : (nR,) strictly increasing cylindrical radii (>= 0).
+    z : (nz,) strictly increasing heights.
+    n_quad : Gauss-Legendre nodes per smooth piece of the phi integral (8 gives ~1e-8 relative accuracy).
+
+    Returns
+    -------
+    (nR, nz) or (nR, nz, k) array: (1/2pi) int_0^2pi sum_b w_b W(|r(R, phi, z) - r_b|, h_b) dphi.
+    """
+    pos, h, w, squeeze = _prep(pos, h, weights)
+    Rg = _grid(R, "R")
+    zg = _grid(z, "z")
+    if Rg[0] < 0:
+        raise ValueError("R must be >= 0")
+    Rb = np.ascontiguousarray(np.hypot(pos[:, 0], pos[:, 1]))
+    zb = np.ascontiguousarray(pos[:, 2])
+    offsets, cand = _row_candidates(Rg, Rb, 2.0 * h)
+    xq, wq = _gauss_unit(n_quad)
+    out = _azimuthal_average(Rg, zg, Rb, zb, h, w, xq, wq, offsets, cand)
+    return out[..., 0] if squeeze else out
+
+
+def azimuthal_column(pos, h, weights, R, n_quad: int = 16):
+    """Azimuthally averaged column integrals at radii R: <int sum_b w_b W_b dz>_phi and its z^2 moment.
+
+    Returns
+    -------
+    col, col_z2 : (nR,) or (nR, k) arrays; with ``weights = m``, ``col`` is the surface density Sigma(R) and
+        ``sqrt(col_z2 / col)`` the rms height of the interpolated density (kernel smoothing included).
+    """
+    pos, h, w, squeeze = _prep(pos, h, weights)
+    Rg = _grid(R, "R")
+    if Rg[0] < 0:
+        raise ValueError("R must be >= 0")
+    Rb = np.ascontiguousarray(np.hypot(pos[:, 0], pos[:, 1]))
+    zb = np.ascontiguousarray(pos[:, 2])
+    offsets, cand = _row_candidates(Rg, Rb, 2.0 * h)
+    xq, wq = _gauss_unit(n_quad)
+    c0, c2 = _azimuthal_column(Rg, Rb, zb, h, w, xq, wq, offsets, cand, _F0TAB, _F2TAB, _DQTAB)
+    return (c0[:, 0], c2[:, 0]) if squeeze else (c0, c2)
+
+
+_AXES = {"xy": (0, 1, 2), "xz": (0, 2, 1), "yz": (1, 2, 0)}
+
+
+def _axes(axes):
+    try:
+        return _AXES[axes]
+    except KeyError:
+        raise ValueError(f"axes {axes!r} unknown; allowed: {', '.join(_AXES)}") from None
+
+
+def slice_map(pos, h, weights, a, b, axes: str = "xy", offset: float = 0.0):
+    """Cross-section: sum_b w_b W at the points (a_i, b_j) of a plane at ``offset`` along the third axis.
+
+    ``axes='xy'`` gives a face-on slice at z = offset, ``'xz'`` an edge-on slice at y = offset.
+    Returns an (na, nb) or (na, nb, k) array.
+    """
+    pos, h, w, squeeze = _prep(pos, h, weights)
+    ia, ib, ic = _axes(axes)
+    ga = _grid(a, "a")
+    gb = _grid(b, "b")
+    pa, pb, pc = (np.ascontiguousarray(pos[:, i]) for i in (ia, ib, ic))
+    offsets, cand = _row_candidates(gb, pb, 2.0 * h)
+    out = _plane_map(ga, gb, float(offset), pa, pb, pc, h, w, offsets, cand, False, _F0TAB, _DQTAB)
+    return out[..., 0] if squeeze else out
+
+
+def column_map(pos, h, weights, a, b, axes: str = "xy"):
+    """Column (projected) map: sum_b w_b int W dc along the third axis, at points (a_i, b_j).
+
+    With ``weights = m`` and ``axes='xy'`` this is the face-on surface density. Returns (na, nb[, k]).
+    """
+    pos, h, w, squeeze = _prep(pos, h, weights)
+    ia, ib, ic = _axes(axes)
+    ga = _grid(a, "a")
+    gb = _grid(b, "b")
+    pa, pb, pc = (np.ascontiguousarray(pos[:, i]) for i in (ia, ib, ic))
+    offsets, cand = _row_candidates(gb, pb, 2.0 * h)
+    out = _plane_map(ga, gb, 0.0, pa, pb, pc, h, w, offsets, cand, True, _F0TAB, _DQTAB)
+    return out[..., 0] if squeeze else out
+
+
+def interpolate_points(pos, h, weights, points):
+    """sum_b w_b W(|r - r_b|, h_b) at arbitrary points (M, 3). Returns (M,) or (M, k)."""
+    pos, h, w, squeeze = _prep(pos, h, weights)
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    if len(pos) == 0:
+        out = np.zeros((len(pts), w.shape[1]))
+    else:
+        order = np.ascontiguousarray(np.argsort(pos[:, 0], kind="stable"))
+        xs = np.ascontiguousarray(pos[order, 0])
+        out = _points(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
+                      np.ascontiguousarray(pts[:, 2]), xs, order, np.ascontiguousarray(pos[:, 1]),
+                      np.ascontiguousarray(pos[:, 2]), h, float(h.max()), w)
+    return out[:, 0] if squeeze else out
+
+
+INTERPOLATORS = {
+    "azimuthal": azimuthal_average,
+    "azimuthal-column": azimuthal_column,
+    "slice": slice_map,
+    "column": column_map,
+    "points": interpolate_points,
+}
+
+
+def get_interpolator(name: str):
+    """The interpolation function registered under ``name``; raises ValueError naming the choices."""
+    try:
+        return INTERPOLATORS[name]
+    except KeyError:
+        raise ValueError(f"interpolation {name!r} unknown; allowed: {', '.join(INTERPOLATORS)}") from None

@@ -1,0 +1,181 @@
+"""The ``dustsph`` command line: setup, run, add-dust, info, bench (+ reduce, plot from dustsph.analysis).
+
+Errors in the input (unknown parameter, bad value, a file that is not a snapshot) print one line
+``dustsph: error: ...`` and exit with code 2, without touching existing outputs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, units
+
+
+def _cmd_setup(args):
+    from . import setups
+    from .io import write_snapshot
+
+    out = Path(args.output)
+    if out.exists() and not args.force:
+        raise ValueError(f"{out} exists; use --force to overwrite")
+    snap = setups.make(args.problem, args.set)
+    write_snapshot(out, snap)
+    p = snap.particles
+    print(f"{args.problem}: {p.count(0)} gas + {p.count(1)} dust particles -> {out}")
+
+
+def _cmd_list(args):
+    from . import setups
+    from .config import PHYSICS_PARAMS
+
+    if args.problem:
+        mod = setups.get(args.problem)
+        print(f"{args.problem} parameters:")
+        for k, (d, desc) in mod.PARAMS.items():
+            print(f"  {k:<16} {d!r:<14} {desc}")
+    print("physics parameters (settable with --set in setup and run):")
+    for k, (d, desc) in PHYSICS_PARAMS.items():
+        print(f"  {k:<20} {d!r:<14} {desc}")
+
+
+def _physics_overrides(args) -> dict:
+    from .config import PHYSICS_PARAMS, apply_settings
+
+    phys: dict = {}
+    apply_settings(args.set, {}, {}, phys)
+    if getattr(args, "drag", None):
+        phys["drag_scheme"] = args.drag
+    if getattr(args, "backreaction", None):
+        phys["backreaction"] = args.backreaction == "on"
+    for k in phys:
+        assert k in PHYSICS_PARAMS
+    return phys
+
+
+def _cmd_run(args):
+    from .integrate import parse_time, run
+    from .io import read_snapshot
+
+    ic = read_snapshot(args.ic)  # validates the file before anything is written
+    tmax = parse_time(args.tmax) if args.tmax is not None else None
+    duration = parse_time(args.duration) if args.duration is not None else None
+    if tmax is None and duration is None:
+        raise ValueError("give --tmax (end time) or --duration")
+    dt_out = parse_time(args.dt_out)
+    del ic
+    final = run(args.ic, args.output, tmax=tmax, dt_out=dt_out, duration=duration,
+                physics_overrides=_physics_overrides(args), echo=not args.quiet)
+    print(final)
+
+
+def _cmd_info(args):
+    from .io import read_snapshot
+
+    for path in args.files:
+        s = read_snapshot(path)
+        p = s.particles
+        m = s.species_mass()
+        print(f"{path}: dustsph snapshot (schema 1, written by dustsph {s.config.get('run', {}).get('dustsph_version', '?')})")
+        print(f"  time      {s.time:.8g} code = {units.code_to_yr(s.time):.6g} yr   step {s.step}")
+        print(f"  gas       {p.count(0):>9d} particles  mass {m[0]:.6g} M_sun")
+        print(f"  dust      {p.count(1):>9d} particles  mass {m[1]:.6g} M_sun"
+              + (f"  grain size {units.format_length_cm(s.grain_size_cm)} ({s.grain_size_cm:g} cm), "
+                 f"rho_int {s.grain_density_gcc:g} g/cm^3" if s.grain_size_cm else ""))
+        print(f"  accreted  {s.accreted_count.tolist()} particles, {s.accreted_mass.tolist()} M_sun (gas, dust)")
+        print(f"  escaped   {s.escaped_count.tolist()} particles, {s.escaped_mass.tolist()} M_sun (gas, dust)")
+        bal = np.abs(m + s.accreted_mass + s.escaped_mass - s.initial_mass).max()
+        print(f"  mass balance |particles + accreted + escaped - initial| = {bal:.3e}")
+        print(f"  units     mass {units.UMASS_G:.6e} g, length {units.UDIST_CM:.6e} cm, time {units.UTIME_S:.6e} s "
+              f"({units.UTIME_YR:.4f} yr)")
+        if args.config:
+            print("  config    " + json.dumps(s.config, indent=2, sort_keys=True).replace("\n", "\n            "))
+        else:
+            print(f"  config    {json.dumps(s.config, sort_keys=True)[:400]}")
+
+
+def _cmd_bench(args):
+    from .bench import main as bench_main
+
+    bench_main(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="dustsph", description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version", version=f"dustsph {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("setup", help="make initial conditions")
+    s.add_argument("problem", help="sod, box, dustybox, dustywave, settling, disc")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a problem or physics parameter (see `dustsph params PROBLEM`)")
+    s.add_argument("-o", "--output", required=True)
+    s.add_argument("--force", action="store_true", help="overwrite an existing output")
+    s.set_defaults(func=_cmd_setup)
+
+    s = sub.add_parser("params", help="list the parameters of a problem and the physics parameters")
+    s.add_argument("problem", nargs="?")
+    s.set_defaults(func=_cmd_list)
+
+    s = sub.add_parser("run", help="evolve initial conditions; resumes from the newest snapshot in RUNDIR")
+    s.add_argument("ic")
+    s.add_argument("--tmax", help="end time: code units, or e.g. '8000yr', '16orbits'")
+    s.add_argument("--duration", help="run length from the initial time (same units as --tmax)")
+    s.add_argument("--dt-out", required=True, help="interval between snapshots (same units)")
+    s.add_argument("-o", "--output", required=True, metavar="RUNDIR")
+    s.add_argument("--drag", choices=["implicit", "explicit"])
+    s.add_argument("--backreaction", choices=["on", "off"])
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter")
+    s.add_argument("--quiet", action="store_true", help="log to RUNDIR/run.log only")
+    s.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("info", help="describe snapshot files")
+    s.add_argument("files", nargs="+")
+    s.add_argument("--config", action="store_true", help="print the full stored configuration")
+    s.set_defaults(func=_cmd_info)
+
+    s = sub.add_parser("bench", help="benchmark the SPH phases")
+    s.add_argument("problem", nargs="?", default="core", choices=["core", "disc"])
+    s.add_argument("--sizes", default="25000,160000")
+    s.add_argument("--threads", default="1,2")
+    s.add_argument("--steps", type=int, default=3)
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=_cmd_bench)
+
+    for modname in ("dustsph.analysis.commands", "dustsph.dust_commands", "dustsph.interop"):
+        try:
+            mod = __import__(modname, fromlist=["register"])
+        except ImportError:
+            continue
+        if hasattr(mod, "register"):
+            mod.register(sub)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    try:
+        args.func(args)
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        msg = str(e).strip("'\"")
+        print(f"dustsph: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("dustsph: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # SimulationError and friends
+        from .integrate import SimulationError
+
+        if isinstance(e, SimulationError):
+            print(f"dustsph: simulation stopped: {e}", file=sys.stderr)
+            return 3
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

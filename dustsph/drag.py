@@ -1,0 +1,238 @@
+"""Gas-dust drag: regimes, stopping times, pairwise SPH drag, explicit and implicit updates.
+
+References: BF05 eqs. (3)-(7), (13), (16), (19), Appendix A; Monaghan & Kocharyan (1995); Laibe & Price (2012,
+MNRAS 420, 2345) for the drag kernel and the normalisation; Monaghan (1997) for pairwise implicit drag.
+
+Regimes (BF05 section 2, chosen per pair from the mean free path lambda = m_H2 / (sigma_H2 rho_gas)):
+Epstein if s < 9 lambda / 4:  t_s = s rho_int / (rho_g c_s)                       (eq. 7, 19)
+Stokes, Re = 4 s v / (lambda c_s) (v = |v_d - v_g|):
+  Re < 1:        F_D = 24 Re^-1 F  ->  t_s = 4 rho_int s^2 / (9 lambda rho_g c_s)   (continuous at s = 9 lambda/4)
+  1 < Re < 800:  F_D = 24 Re^-0.6 F -> t_s = rho_int s Re^0.6 / (9 rho_g v)
+  Re > 800:      F_D = 0.44 F       -> t_s = 8 rho_int s / (1.32 rho_g v)          (F = pi s^2 rho_g v^2 / 2)
+The drag coefficient of a pair (dust d, gas g) is K = rho_d / t_s (rho_d, rho_g the particles' own-species
+densities), or K constant, or rho_d / t_s with t_s constant (test modes).
+
+Pairwise SPH drag (BF05 13, 16) with sigma = D = 3 (not BF05's 1/D; PHYSICS.md section 3):
+  dv_i/dt = -sum_j c_ij (v_ij . rhat_ij) rhat_ij,
+  c_ij = 3 m_j K_ij / (rho_i rho_j) Dbar_ij r^2 / (r^2 + eta^2 hbar^2),
+with Dbar the average of the drag kernels with h_i and h_j (double hump by default, W as BF05 optional).
+c_ij / m_j is symmetric, so with backreaction every pair exchanges equal and opposite momentum.
+
+Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
+(I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
+its own 3x3 system exactly. With backreaction the coupled system is solved by conjugate gradients in the
+mass-weighted inner product, and the final update is applied pair by pair, v_i = v*_i - dt (L v1)_i, so
+momentum is conserved to round-off whatever the solver tolerance (the pair-by-pair form of BF05 A.14-A.15).
+Backward Euler is unconditionally stable, never overshoots (the relative velocity keeps its sign), is first
+order in dt and gives the exact terminal velocity dv = t_s (a_d - a_g) for t_s << dt, which the split
+scheme of BF05 A.16 (drag after the kick) does not. Substeps: ceil(dt / (f t_s,min)) (config), as BF05 3.4.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from . import units
+from .kernel import drag_kernel
+from .neighbours import min_image
+
+DRAG_MODES = {"physical": 0, "constant-K": 1, "constant-ts": 2}
+REGIME_NAMES = ("epstein", "stokes_re<1", "stokes_1<re<800", "stokes_re>800")
+ETA2 = 1e-3
+
+
+def drag_mode_code(name: str) -> int:
+    try:
+        return DRAG_MODES[name]
+    except KeyError:
+        raise ValueError(f"drag mode {name!r} unknown; allowed: {', '.join(DRAG_MODES)}") from None
+
+
+def lambda_rho_code(sigma_h2_cm2: float) -> float:
+    """lambda * rho_gas = m_H2 / sigma_H2 in code units (mass per area)."""
+    return (units.M_H2_G / sigma_h2_cm2) / (units.UMASS_G / units.UDIST_CM**2)
+
+
+@nb.njit(cache=True, inline="always")
+def stopping_time(s, rho_int, rho_g, cs, dv, lam_rho):
+    """Stopping time (code units) and regime code of a grain of radius s in gas of density rho_g."""
+    lam = lam_rho / rho_g
+    if s < 2.25 * lam:
+        return s * rho_int / (rho_g * cs), 0
+    re = 4.0 * s * dv / (lam * cs)
+    if re < 1.0:
+        return 4.0 * rho_int * s * s / (9.0 * lam * rho_g * cs), 1
+    if re < 800.0:
+        return rho_int * s * re**0.6 / (9.0 * rho_g * dv), 2
+    return 8.0 * rho_int * s / (1.32 * rho_g * dv), 3
+
+
+@nb.njit(cache=True, parallel=True)
+def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, cs, mode, s, rho_int,
+                      lam_rho, k_const, ts_const, kernel_kind, backreaction, coef, regimes, trace):
+    """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        si = species[i]
+        tr = 0.0
+        for k in range(offs[t], offs[t + 1]):
+            j = nbr[k]
+            coef[k] = 0.0
+            if species[j] == si:
+                continue
+            if si == 0 and not backreaction:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 == 0.0:
+                continue
+            r = np.sqrt(r2)
+            d = i if si == 1 else j
+            g = j if si == 1 else i
+            if mode == 1:
+                kk = k_const
+            elif mode == 2:
+                kk = rho_own[d] / ts_const
+            else:
+                dvx = vel[d, 0] - vel[g, 0]
+                dvy = vel[d, 1] - vel[g, 1]
+                dvz = vel[d, 2] - vel[g, 2]
+                dv = np.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+                ts, reg = stopping_time(s, rho_int, rho_own[g], 0.5 * (cs[d] + cs[g]), dv, lam_rho)
+                kk = rho_own[d] / ts
+                if si == 1:
+                    regimes[t, reg] += 1
+            hbar = 0.5 * (h[i] + h[j])
+            dbar = 0.5 * (drag_kernel(r, h[i], kernel_kind) + drag_kernel(r, h[j], kernel_kind))
+            c = 3.0 * mass[j] * kk / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            coef[k] = c
+            tr += c
+        trace[i] = tr
+
+
+@nb.njit(cache=True, parallel=True)
+def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
+    """out_i = (L u)_i = sum_j c_ij rhat rhat . (u_i - u_j)."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        ox = 0.0
+        oy = 0.0
+        oz = 0.0
+        for k in range(offs[t], offs[t + 1]):
+            c = coef[k]
+            if c == 0.0:
+                continue
+            j = nbr[k]
+            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            proj = c * ((u[i, 0] - u[j, 0]) * dx + (u[i, 1] - u[j, 1]) * dy + (u[i, 2] - u[j, 2]) * dz) / r2
+            ox += proj * dx
+            oy += proj * dy
+            oz += proj * dz
+        out[i, 0] = ox
+        out[i, 1] = oy
+        out[i, 2] = oz
+
+
+@nb.njit(cache=True, parallel=True)
+def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout):
+    """Backward-Euler drag for dust targets with given gas velocities (no backreaction), over ``nsub``
+    substeps of tau/nsub; the gas velocity of each partner moves as v_j + s a_j during the kick."""
+    dt = tau / nsub
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        m00 = 0.0
+        m01 = 0.0
+        m02 = 0.0
+        m11 = 0.0
+        m12 = 0.0
+        m22 = 0.0
+        b0 = np.zeros(3)
+        ba = np.zeros(3)
+        for k in range(offs[t], offs[t + 1]):
+            c = coef[k]
+            if c == 0.0:
+                continue
+            j = nbr[k]
+            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            cx = c * dx / r2
+            cy = c * dy / r2
+            cz = c * dz / r2
+            m00 += cx * dx
+            m01 += cx * dy
+            m02 += cx * dz
+            m11 += cy * dy
+            m12 += cy * dz
+            m22 += cz * dz
+            pv = vel[j, 0] * dx + vel[j, 1] * dy + vel[j, 2] * dz
+            pa = acc[j, 0] * dx + acc[j, 1] * dy + acc[j, 2] * dz
+            b0[0] += cx * pv
+            b0[1] += cy * pv
+            b0[2] += cz * pv
+            ba[0] += cx * pa
+            ba[1] += cy * pa
+            ba[2] += cz * pa
+        v = vel[i].copy()
+        # A = I + dt M (symmetric positive definite): inverse by cofactors
+        a00 = 1.0 + dt * m00
+        a11 = 1.0 + dt * m11
+        a22 = 1.0 + dt * m22
+        a01 = dt * m01
+        a02 = dt * m02
+        a12 = dt * m12
+        c00 = a11 * a22 - a12 * a12
+        c01 = a02 * a12 - a01 * a22
+        c02 = a01 * a12 - a02 * a11
+        c11 = a00 * a22 - a02 * a02
+        c12 = a01 * a02 - a00 * a12
+        c22 = a00 * a11 - a01 * a01
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        for sub in range(nsub):
+            f = (sub + 1) * dt
+            r0 = v[0] + dt * acc[i, 0] + dt * (b0[0] + f * ba[0])
+            r1 = v[1] + dt * acc[i, 1] + dt * (b0[1] + f * ba[1])
+            r2_ = v[2] + dt * acc[i, 2] + dt * (b0[2] + f * ba[2])
+            v[0] = (c00 * r0 + c01 * r1 + c02 * r2_) / det
+            v[1] = (c01 * r0 + c11 * r1 + c12 * r2_) / det
+            v[2] = (c02 * r0 + c12 * r1 + c22 * r2_) / det
+        vout[i, 0] = v[0]
+        vout[i, 1] = v[1]
+        vout[i, 2] = v[2]
+
+
+def _mdot(m, u, w):
+    """Mass-weighted inner product, summed in a fixed order (thread-count independent)."""
+    return float(np.sum(m * np.einsum("ij,ij->i", u, w)))
+
+
+def implicit_coupled(targets, offs, nbr, pos, box, coef, mass, vstar, dt, rtol=1e-12, maxiter=500):
+    """Solve (I + dt L) v = vstar by CG in the mass-weighted inner product, then return the
+    momentum-conserving pairwise update vstar - dt L v."""
+    n = len(mass)
+    lv = np.zeros((n, 3))
+    x = vstar.copy()
+    apply_operator(targets, offs, nbr, pos, box, coef, x, lv)
+    r = -dt * lv
+    p = r.copy()
+    rr = _mdot(mass, r, r)
+    ref = _mdot(mass, vstar, vstar) + 1e-300
+    it = 0
+    while rr > rtol * rtol * ref and it < maxiter:
+        apply_operator(targets, offs, nbr, pos, box, coef, p, lv)
+        ap = p + dt * lv
+        alpha = rr / _mdot(mass, p, ap)
+        x += alpha * p
+        r -= alpha * ap
+        rr_new = _mdot(mass, r, r)
+        p = r + (rr_new / rr) * p
+        rr = rr_new
+        it += 1
+    apply_operator(targets, offs, nbr, pos, box, coef, x, lv)
+    return vstar - dt * lv, it

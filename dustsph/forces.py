@@ -1,0 +1,84 @@
+"""Hydrodynamic accelerations of the two fluids (BF05 eqs. 10-16) in gather form.
+
+Gas a (eq. 11-12):  -sum_b m_b (P_a theta_a / rho_a^2 + P_b theta_b / rho_b^2 + Pi_ab) grad W_ab
+                    -sum_j m_j P_a theta_j / (rho_a rho_j) grad W_aj      (mixed pressure from dust j)
+Dust i (eq. 15):    -theta_i sum_b m_b P_b / (rho_i rho_b) grad W_ib      (mixed pressure from gas b)
+with theta_dust = rho_dust_hat / rho_int and theta_gas = 1 - theta_dust at the particle, so that the
+mixed terms reduce to -m P / (rho_hat rho_int) grad W and the gas-dust pair forces are equal and opposite.
+grad W_ab is the average of the gradients with h_a and h_b, which makes every pair term antisymmetric:
+linear and angular momentum are conserved to round-off.
+
+Artificial viscosity (Murray 1996; BF05's zeta is the usual alpha):
+Pi_ab = (-zeta cbar mu_ab + beta mu_ab^2) / rhobar, mu_ab = hbar v_ab.r_ab / (r_ab^2 + eta^2 hbar^2),
+applied to approaching pairs, and also to receding ones when ``av_all_pairs`` (Murray's disc viscosity,
+whose shear viscosity gives alpha_SS ~ zeta h / (10 H)); beta acts on approaching pairs only.
+Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
+"""
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from .kernel import kernel_f
+from .neighbours import min_image
+
+ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
+
+
+@nb.njit(cache=True, parallel=True)
+def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pres, cs, theta, inv_rho_int,
+                zeta, beta, all_pairs, acc, vsig_max):
+    """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle.
+
+    ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
+    ``theta`` the gas void fraction at gas particles.
+    """
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        vmax = 0.0
+        si = species[i]
+        hi = h[i]
+        for k in range(offs[t], offs[t + 1]):
+            j = nbr[k]
+            if j == i:
+                continue
+            sj = species[j]
+            if si == 1 and sj == 1:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            r = np.sqrt(r2)
+            hj = h[j]
+            fbar = 0.5 * (kernel_f(r, hi) + kernel_f(r, hj))  # grad_i W_ij = fbar * r_ij
+            if si == 0 and sj == 0:
+                ri = rho_own[i]
+                rj = rho_own[j]
+                term = pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)
+                vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
+                if vdotr < 0.0 or all_pairs:
+                    hbar = 0.5 * (hi + hj)
+                    mu = hbar * vdotr / (r2 + ETA2 * hbar * hbar)
+                    cbar = 0.5 * (cs[i] + cs[j])
+                    visc = -zeta * cbar * mu
+                    if vdotr < 0.0:
+                        visc += beta * mu * mu
+                        if -mu > vmax:
+                            vmax = -mu
+                    term += visc / (0.5 * (ri + rj))
+                c = -mass[j] * term * fbar
+            elif si == 0:  # gas i, dust j: mixed pressure on gas (eq. 12)
+                c = -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar
+            else:  # dust i, gas j: mixed pressure on dust (eq. 15)
+                c = -mass[j] * pres[j] * inv_rho_int / rho_own[j] * fbar
+            ax += c * dx
+            ay += c * dy
+            az += c * dz
+        acc[i, 0] = ax
+        acc[i, 1] = ay
+        acc[i, 2] = az
+        vsig_max[i] = vmax

@@ -1,0 +1,477 @@
+"""Time integration (BF05 section 3.4): global step dt = courant * min h / (c + 0.6 (zeta c + beta mu)),
+kick-drift-kick leapfrog with the star's gravity sub-cycled inside the drift and drag inside the kicks
+(implicit backward Euler, or explicit in the accelerations), i.e. the Strang splitting
+    K(dt/2) [hydro + drag]  D(dt) [star gravity, n_g substeps]  K(dt/2) [hydro + drag].
+
+``Simulation`` holds the state and advances it; ``run`` drives a run directory with snapshots at a fixed
+interval, resumable from the newest snapshot (restart data make the continuation bitwise identical), a log
+and progress lines. A step stops with :class:`SimulationError` (after writing a last snapshot) if any value
+becomes NaN/inf or h fails to converge.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, units
+from .config import PHYSICS_PARAMS, check_physics, default_physics
+from .density import HConvergenceError, compute_densities, solve_h
+from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_dust, lambda_rho_code,
+                   pair_coefficients)
+from .eos import eos_code, sound_speed
+from .forces import hydro_accel
+from .gravity import drift_free, drift_in_star_field
+from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
+from .kernel import drag_kernel_code
+from .neighbours import symmetric
+from .particles import DUST, GAS
+
+
+class SimulationError(RuntimeError):
+    """The run cannot continue (non-finite values, h not converged)."""
+
+
+class Simulation:
+    """State of a run in code units, advanced by :meth:`advance`."""
+
+    def __init__(self, snap: Snapshot, physics: dict | None = None, log=None):
+        self.snap = snap
+        self.p = snap.particles
+        self.p.validate()
+        phys = default_physics()
+        phys.update(snap.config.get("physics", {}))
+        phys.update(physics or {})
+        if snap.grain_size_cm is not None:
+            phys["grain_size_cm"] = snap.grain_size_cm
+            phys["grain_density_gcc"] = snap.grain_density_gcc
+        check_physics(phys)
+        if self.p.count(DUST) and not phys["grain_size_cm"] > 0 and phys["drag_mode"] == "physical":
+            raise ValueError("dust particles present but grain_size_cm is not set (> 0)")
+        self.phys = phys
+        self.time = snap.time
+        self.nstep = snap.step
+        self.log = log or (lambda msg: None)
+        self.box = np.asarray(phys["box"], dtype=np.float64)
+        self.rho_int = units.gcc_to_code(phys["grain_density_gcc"])
+        self.s_code = units.cm_to_code(phys["grain_size_cm"]) if phys["grain_size_cm"] > 0 else 0.0
+        self.lam_rho = lambda_rho_code(phys["sigma_H2_cm2"])
+        self.drag_mode = drag_mode_code(phys["drag_mode"])
+        self.drag_kernel = drag_kernel_code(phys["drag_kernel"])
+        eos_code(phys["eos"])
+        self.regime_counts = np.zeros(len(REGIME_NAMES), np.int64)
+        self.stats = {"drag_substeps": 0, "cg_iterations": 0, "grav_substeps_max": 0, "grav_substeps_mean": 0.0}
+        self.timers = {"neighbours": 0.0, "density": 0.0, "forces": 0.0, "drag": 0.0, "gravity": 0.0}
+        extra = snap.extra or {}
+        if "h_guess" in extra and len(extra["h_guess"]) == self.p.n:
+            self.p.h[:] = extra["h_guess"]
+            vpred = np.asarray(extra["vel_pred"])
+        else:
+            vpred = self.p.vel
+        self.evaluate(vpred)
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, vpred: np.ndarray) -> None:
+        """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions."""
+        p = self.p
+        ph = self.phys
+        n = p.n
+        self.h_guess = p.h.copy()
+        self.vel_pred = np.array(vpred, dtype=np.float64, copy=True)
+        targets = np.arange(n, dtype=np.int64)
+        t0 = _time.perf_counter()
+        try:
+            tree = solve_h(p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"])
+        except HConvergenceError as e:
+            raise SimulationError(f"t={self.time:.6g}: {e}") from None
+        t1 = _time.perf_counter()
+        tree.refit(p.h)
+        self.offs, self.nbr = symmetric(tree, p.h, targets)
+        t2 = _time.perf_counter()
+        rho_g, rho_d, numden = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets, self.offs,
+                                                 self.nbr)
+        gas = p.species == GAS
+        self.rho_gas_at = rho_g
+        self.rho_dust_at = rho_d
+        p.rho[:] = np.where(gas, rho_g, rho_d)
+        cs = sound_speed(p.pos, ph)
+        self.cs = cs
+        pres = np.where(gas, cs * cs * rho_g, 0.0)
+        theta = np.where(gas, 1.0 - rho_d / self.rho_int, 1.0)
+        t3 = _time.perf_counter()
+        acc = np.zeros((n, 3))
+        vsig = np.zeros(n)
+        hydro_accel(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species, self.box, p.rho,
+                    pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
+                    acc, vsig)
+        if ph["omega_z"] > 0:
+            acc[:, 2] -= ph["omega_z"] ** 2 * p.pos[:, 2]
+        t4 = _time.perf_counter()
+        self.has_drag = bool(np.any(~gas)) and bool(np.any(gas))
+        self.coef = None
+        self.trace = np.zeros(n)
+        if self.has_drag:
+            self.coef = np.zeros(len(self.nbr))
+            regimes = np.zeros((n, len(REGIME_NAMES)), np.int64)
+            pair_coefficients(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species,
+                              self.box, p.rho, cs, self.drag_mode, self.s_code, self.rho_int, self.lam_rho,
+                              ph["drag_K"], ph["drag_ts"], self.drag_kernel, bool(ph["backreaction"]),
+                              self.coef, regimes, self.trace)
+            self.last_regimes = regimes.sum(axis=0)
+            self.regime_counts += self.last_regimes
+            if ph["drag_scheme"] == "explicit":
+                lv = np.zeros((n, 3))
+                apply_operator(targets, self.offs, self.nbr, p.pos, self.box, self.coef, self.vel_pred, lv)
+                acc -= lv
+        t5 = _time.perf_counter()
+        self.acc = acc
+        self.vsig = vsig
+        self.timers["density"] += t1 - t0 + t3 - t2
+        self.timers["neighbours"] += t2 - t1
+        self.timers["forces"] += t4 - t3
+        self.timers["drag"] += t5 - t4
+        self._check_finite("evaluation")
+
+    def _check_finite(self, where: str) -> None:
+        p = self.p
+        for name, arr in (("position", p.pos), ("velocity", p.vel), ("smoothing_length", p.h),
+                          ("density", p.rho), ("acceleration", self.acc)):
+            ok = np.isfinite(arr).reshape(len(arr), -1).all(axis=1)
+            if not ok.all():
+                i = int(np.argmin(ok))
+                raise SimulationError(f"t={self.time:.6g} step {self.nstep}: {name} of particle id "
+                                      f"{int(p.ids[i])} is not finite after {where}")
+
+    # ------------------------------------------------------------------ step size
+    def timestep(self) -> float:
+        ph = self.phys
+        if ph["dt_fixed"] > 0:
+            return float(ph["dt_fixed"])
+        p = self.p
+        sig = self.cs + 0.6 * (ph["zeta"] * self.cs + ph["av_beta"] * self.vsig)
+        dt = ph["courant"] * float(np.min(p.h / sig))
+        amag = np.sqrt(np.einsum("ij,ij->i", self.acc, self.acc))
+        with np.errstate(divide="ignore"):
+            dtf = ph["force_factor"] * np.sqrt(p.h / amag)
+        dt = min(dt, float(np.min(dtf)))
+        if self.has_drag and ph["drag_scheme"] == "explicit":
+            tr = float(np.max(self.trace))
+            if tr > 0:
+                fac = 2.0 if ph["backreaction"] else 1.0
+                dt = min(dt, ph["explicit_drag_factor"] * 3.0 / (fac * tr))
+        if ph["dt_max"] > 0:
+            dt = min(dt, ph["dt_max"])
+        return dt
+
+    def ts_min(self) -> float:
+        """Smallest effective stopping time 3 / trace(M) over dust particles."""
+        tr = self.trace[self.p.species == DUST]
+        tr = tr[tr > 0]
+        return 3.0 / float(tr.max()) if len(tr) else math.inf
+
+    # ------------------------------------------------------------------ operators
+    def kick(self, tau: float) -> None:
+        p = self.p
+        ph = self.phys
+        if not self.has_drag or ph["drag_scheme"] == "explicit":
+            p.vel += tau * self.acc
+            return
+        t0 = _time.perf_counter()
+        nsub = int(ph["drag_substeps"])
+        if nsub <= 0:
+            nsub = int(min(ph["drag_max_substeps"],
+                           max(1, math.ceil(tau / (ph["drag_substep_factor"] * self.ts_min())))))
+        self.stats["drag_substeps"] = nsub
+        targets = np.arange(p.n, dtype=np.int64)
+        if not ph["backreaction"]:
+            vout = np.empty_like(p.vel)
+            implicit_dust(targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, self.acc, tau, nsub,
+                          vout)
+            p.vel[:] = vout
+        else:
+            d = tau / nsub
+            for _ in range(nsub):
+                vstar = p.vel + d * self.acc
+                vnew, it = implicit_coupled(targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.mass,
+                                            vstar, d)
+                self.stats["cg_iterations"] = it
+                p.vel[:] = vnew
+        self.timers["drag"] += _time.perf_counter() - t0
+
+    def drift(self, dt: float) -> None:
+        p = self.p
+        ph = self.phys
+        t0 = _time.perf_counter()
+        targets = np.arange(p.n, dtype=np.int64)
+        if ph["gravity"]:
+            nsub = np.zeros(p.n, np.int64)
+            drift_in_star_field(targets, p.pos, p.vel, p.h, float(ph["M_star"]), ph["grav_C"], ph["grav_orbit"],
+                                dt, nsub)
+            self.stats["grav_substeps_max"] = int(nsub.max()) if p.n else 0
+            self.stats["grav_substeps_mean"] = float(nsub.mean()) if p.n else 0.0
+        else:
+            drift_free(targets, p.pos, p.vel, dt, self.box)
+        self.timers["gravity"] += _time.perf_counter() - t0
+        self._remove_lost()
+
+    def _remove_lost(self) -> None:
+        p = self.p
+        ph = self.phys
+        if not ph["gravity"]:
+            return
+        r = np.sqrt(np.einsum("ij,ij->i", p.pos, p.pos))
+        acc = r < ph["r_acc"]
+        esc = (r > ph["r_escape"]) if ph["r_escape"] > 0 else np.zeros(p.n, bool)
+        lost = acc | esc
+        if not lost.any():
+            return
+        s = self.snap
+        for code in (GAS, DUST):
+            a = acc & (p.species == code)
+            e = esc & (p.species == code) & ~acc
+            s.accreted_mass[code] += p.mass[a].sum()
+            s.accreted_count[code] += int(a.sum())
+            s.escaped_mass[code] += p.mass[e].sum()
+            s.escaped_count[code] += int(e.sum())
+        keep = ~lost
+        self.p = s.particles = p.select(keep)
+        self.acc = self.acc[keep]
+        if self.p.n == 0:
+            raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
+
+    def advance(self, dt: float) -> None:
+        """One kick-drift-kick step of length dt."""
+        self.kick(0.5 * dt)
+        self.drift(dt)
+        vpred = self.p.vel + 0.5 * dt * self.acc
+        self.time += dt
+        self.nstep += 1
+        self.evaluate(vpred)
+        self.kick(0.5 * dt)
+        self._check_finite("step")
+
+    # ------------------------------------------------------------------ output
+    def snapshot(self, config: dict) -> Snapshot:
+        s = self.snap
+        s.particles = self.p
+        s.time = self.time
+        s.step = self.nstep
+        s.config = config
+        s.extra = {"h_guess": self.h_guess, "vel_pred": self.vel_pred}
+        return s
+
+    def diagnostics(self) -> dict:
+        p = self.p
+        mom = (p.mass[:, None] * p.vel).sum(axis=0)
+        ang = (p.mass[:, None] * np.cross(p.pos, p.vel)).sum(axis=0)
+        return {"momentum": mom, "angular_momentum": ang, "mass": self.snap.species_mass()}
+
+
+def parse_time(text, t0: float = 0.0) -> float:
+    """A time given as a number (code units) or with a unit: '100yr', '8orbits' (orbits at 100 au = 2 pi)."""
+    if isinstance(text, (int, float)):
+        return float(text)
+    s = str(text).strip()
+    for suffix, factor in (("yr", 1.0 / units.UTIME_YR), ("orbits", 2 * math.pi), ("orbit", 2 * math.pi)):
+        if s.endswith(suffix):
+            try:
+                return float(s[: -len(suffix)]) * factor
+            except ValueError:
+                break
+    try:
+        return float(s)
+    except ValueError:
+        raise ValueError(f"time {text!r}: expected a number (code units) or a number with 'yr' or 'orbits'") \
+            from None
+
+
+class RunLog:
+    """Writes to the run's log file and (optionally) the terminal."""
+
+    def __init__(self, path: Path, echo: bool = True):
+        self.path = path
+        self.echo = echo
+        self.f = open(path, "a", buffering=1)
+
+    def __call__(self, msg: str) -> None:
+        line = f"[{_time.strftime('%Y-%m-%d %H:%M:%S')}] {msg}"
+        self.f.write(line + "\n")
+        if self.echo:
+            print(line, file=sys.stderr, flush=True)
+
+    def close(self):
+        self.f.close()
+
+
+def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_overrides: dict | None = None,
+        echo: bool = True, progress_every: float = 10.0) -> Path:
+    """Evolve the initial conditions ``ic_path`` into ``rundir`` until time ``tmax`` (code units).
+
+    Resumes from the newest snapshot in ``rundir`` if there is one. Writes ``snap_NNNNN.h5`` every ``dt_out``
+    and ``run.log``. Returns the path of the final snapshot.
+    """
+    rundir = Path(rundir)
+    rundir.mkdir(parents=True, exist_ok=True)
+    log = RunLog(rundir / "run.log", echo=echo)
+    try:
+        existing = list_snapshots(rundir)
+        ic = read_snapshot(ic_path, restart=True)
+        t_ic = ic.time
+        if tmax is None:
+            if duration is None:
+                raise ValueError("give --tmax or --duration")
+            tmax = t_ic + float(duration)
+        if dt_out is None or not dt_out > 0:
+            raise ValueError(f"--dt-out {dt_out!r} must be > 0")
+        if not tmax > t_ic:
+            raise ValueError(f"--tmax {tmax!r} must be later than the initial time {t_ic!r}")
+        physics = dict(ic.config.get("physics", {}))
+        physics.update(physics_overrides or {})
+        if existing:
+            snap = read_snapshot(existing[-1], restart=True)
+            index = int(existing[-1].name[5:-3])
+            log(f"resuming from {existing[-1].name} at t={snap.time:.6g} (step {snap.step})")
+            run_cfg = snap.config.get("run", {})
+            if abs(run_cfg.get("t_start", t_ic) - t_ic) > 0 or run_cfg.get("dt_out", dt_out) != dt_out:
+                log("warning: run options differ from those recorded in the run directory; keeping dt_out "
+                    f"{run_cfg.get('dt_out', dt_out)}")
+                dt_out = run_cfg.get("dt_out", dt_out)
+        else:
+            snap = ic
+            index = 0
+        config = dict(ic.config)
+        config["physics"] = {**default_physics(), **physics}
+        if ic.grain_size_cm is not None:
+            config["physics"]["grain_size_cm"] = ic.grain_size_cm
+            config["physics"]["grain_density_gcc"] = ic.grain_density_gcc
+        config["run"] = {"ic": str(ic_path), "t_start": t_ic, "tmax": tmax, "dt_out": dt_out,
+                         "t_inject": config.get("run", {}).get("t_inject", ic.config.get("t_inject", t_ic))
+                         if ic.grain_size_cm is not None else None,
+                         "dustsph_version": __version__}
+        if ic.grain_size_cm is not None and "t_inject" in ic.config:
+            config["run"]["t_inject"] = ic.config["t_inject"]
+        sim = Simulation(snap, physics, log=log)
+        log(f"dustsph {__version__}: {sim.p.count(GAS)} gas + {sim.p.count(DUST)} dust particles, "
+            f"t={sim.time:.6g} -> {tmax:.6g} (code units; {units.code_to_yr(tmax - sim.time):.4g} yr), "
+            f"dt_out={dt_out:.6g}, drag={sim.phys['drag_scheme']}, backreaction={sim.phys['backreaction']}, "
+            f"threads={os.environ.get('NUMBA_NUM_THREADS', 'default')}")
+        if not existing:
+            write_snapshot(rundir / snapshot_name(0), sim.snapshot(config))
+        _report_resolution(sim, log)
+        wall0 = _time.perf_counter()
+        last_print = wall0
+        steps0 = sim.nstep
+        t_run0 = sim.time
+        next_out = t_ic + (index + 1) * dt_out
+        eps = 1e-12 * max(1.0, abs(tmax))
+        while sim.time < tmax - eps:
+            target = min(next_out, tmax)
+            dt = sim.timestep()
+            remaining = target - sim.time
+            if dt >= remaining - eps:
+                dt = remaining
+            elif 2.0 * dt > remaining:
+                dt = 0.5 * remaining
+            try:
+                sim.advance(dt)
+            except SimulationError as e:
+                path = rundir / "snap_failed.h5"
+                try:
+                    write_snapshot(path, sim.snapshot(config))
+                except Exception:  # pragma: no cover - the state may be unwritable
+                    pass
+                log(f"ERROR: {e}; last state written to {path.name}")
+                raise
+            if sim.time >= target - eps:
+                sim.time = target
+                if target >= next_out - eps:
+                    index += 1
+                    next_out = t_ic + (index + 1) * dt_out
+                    write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+                    _log_output(sim, log, index)
+            now = _time.perf_counter()
+            if now - last_print > progress_every:
+                rate = (sim.nstep - steps0) / (now - wall0)
+                frac = (sim.time - t_run0) / max(tmax - t_run0, 1e-300)
+                eta = (now - wall0) * (1 - frac) / max(frac, 1e-12)
+                log(f"t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep} dt={dt:.3g} "
+                    f"{rate:.2f} steps/s ETA {eta:.0f} s")
+                last_print = now
+        final = list_snapshots(rundir)[-1]
+        if abs(read_snapshot(final).time - tmax) > eps:
+            index += 1
+            write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+            final = rundir / snapshot_name(index)
+        wall = _time.perf_counter() - wall0
+        log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps in {wall:.1f} s; phase times "
+            + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())
+            + f"; drag pairs by regime " + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist()))))
+        return final
+    finally:
+        log.close()
+
+
+def _log_output(sim: Simulation, log, index: int) -> None:
+    s = sim.snap
+    d = sim.diagnostics()
+    msg = (f"snapshot {index}: t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep}; "
+           f"N gas {sim.p.count(GAS)} dust {sim.p.count(DUST)}; accreted {s.accreted_count.tolist()} "
+           f"({s.accreted_mass.tolist()} M_sun), escaped {s.escaped_count.tolist()}; "
+           f"mass balance error {np.abs(d['mass'] + s.accreted_mass + s.escaped_mass - s.initial_mass).max():.2e}")
+    if sim.has_drag:
+        msg += (f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
+                f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}")
+        _warn_overdamping(sim, log)
+    log(msg)
+
+
+def _warn_overdamping(sim: Simulation, log) -> None:
+    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Warn with the fraction of gas affected."""
+    ph = sim.phys
+    p = sim.p
+    gas = p.species == GAS
+    if ph["drag_mode"] == "physical" and sim.s_code > 0:
+        ts = sim.s_code * sim.rho_int / (p.rho[gas] * sim.cs[gas])
+    elif ph["drag_mode"] == "constant-ts":
+        ts = np.full(gas.sum(), ph["drag_ts"])
+    else:
+        rho_d = np.maximum(sim.rho_dust_at[gas], 1e-300)
+        ts = rho_d / ph["drag_K"]
+    frac = float(np.mean(p.h[gas] > sim.cs[gas] * ts)) if gas.any() else 0.0
+    if frac > ph["h_over_cs_ts_warn"]:
+        log(f"WARNING: h > c_s t_s for {100 * frac:.1f} % of gas particles: two-fluid SPH overdamps the dust "
+            "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled")
+
+
+def _report_resolution(sim: Simulation, log) -> None:
+    """For discs: h/H per radial bin, where the disc is unresolved (h > H), and alpha_SS ~ zeta h / (10 H)."""
+    ph = sim.phys
+    p = sim.p
+    if not ph["gravity"] or ph["eos"] != "power-law":
+        return
+    gas = p.species == GAS
+    R = np.hypot(p.pos[gas, 0], p.pos[gas, 1])
+    if len(R) < 10:
+        return
+    omega = np.sqrt(ph["M_star"] / R**3)
+    H = sim.cs[gas] / omega
+    ratio = p.h[gas] / H
+    edges = np.geomspace(max(R.min(), 1e-6), R.max() * (1 + 1e-9), 9)
+    rows = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (R >= a) & (R < b)
+        if sel.sum() < 3:
+            continue
+        hh = float(np.median(ratio[sel]))
+        rows.append(f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
+                    f"alpha_SS {ph['zeta'] * hh / 10:.2g}{' UNRESOLVED' if hh > 1 else ''}")
+    unres = R[ratio > 1]
+    log("resolution (median h/H per radius): " + "; ".join(rows))
+    if len(unres):
+        log(f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
+            f"{units.code_to_au(np.percentile(unres, 90)):.3g} au (90th percentile)")

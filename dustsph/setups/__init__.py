@@ -1,0 +1,43 @@
+"""Problem set-ups. One contract for all (DESIGN.md): each module defines ``PARAMS`` ({name: (default,
+description with unit)}), ``PHYSICS`` (physics defaults the problem needs) and ``build(params, physics) ->
+Snapshot``. :func:`make` resolves ``--set`` overrides, validates and builds.
+"""
+from __future__ import annotations
+
+import importlib
+
+from ..config import apply_settings, check_physics, default_physics
+
+PROBLEMS = ("sod", "box", "dustybox", "dustywave", "settling", "disc")
+
+
+def get(problem: str):
+    if problem not in PROBLEMS:
+        raise ValueError(f"unknown problem {problem!r}; allowed: {', '.join(PROBLEMS)}")
+    return importlib.import_module(f".{problem}", __name__)
+
+
+def make(problem: str, settings: list[str] | None = None):
+    """Build the initial conditions of ``problem`` with ``key=value`` overrides; returns a Snapshot."""
+    mod = get(problem)
+    params = {k: v[0] for k, v in mod.PARAMS.items()}
+    physics = default_physics()
+    physics.update(getattr(mod, "PHYSICS", {}))
+    apply_settings(settings or [], mod.PARAMS, params, physics)
+    if hasattr(mod, "check"):
+        mod.check(params)
+    snap = mod.build(params, physics)
+    check_physics(snap.config["physics"])
+    snap.particles.validate()
+    return snap
+
+
+def lattice(nx: int, ny: int, nz: int, dx: float, dy: float, dz: float, origin=(0.0, 0.0, 0.0)):
+    """Cubic lattice of nx*ny*nz points (cell centres), as an (N,3) array."""
+    import numpy as np
+
+    x = origin[0] + (np.arange(nx) + 0.5) * dx
+    y = origin[1] + (np.arange(ny) + 0.5) * dy
+    z = origin[2] + (np.arange(nz) + 0.5) * dz
+    X, Y, Z = np.meshgrid(x, y, z, indexing="ij")
+    return np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)

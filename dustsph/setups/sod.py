@@ -1,0 +1,59 @@
+"""Isothermal shock tube in a 3D periodic tube (x in [-L, L), discontinuities at x = 0 and x = +-L).
+
+Equal-mass particles on cubic-like lattices: spacing dx in the dense left state; in the right state the
+cross-section holds round(n_yz (rho_R/rho_L)^(1/3)) particles and the x-spacing makes the density exact.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..io import Snapshot
+from ..particles import GAS, Particles
+from . import lattice
+
+PARAMS = {
+    "n_x": (200, "particles along x in the left half [-]"),
+    "n_yz": (8, "particles across the tube (left state) [-]"),
+    "L": (1.0, "half-length of the tube [code length]"),
+    "rho_L": (1.0, "left density [code density]"),
+    "rho_R": (0.25, "right density [code density]"),
+    "v_L": (0.0, "left velocity [code velocity]"),
+    "v_R": (0.0, "right velocity [code velocity]"),
+    "cs": (1.0, "isothermal sound speed [code velocity]"),
+}
+PHYSICS = {"eos": "isothermal", "zeta": 1.0, "av_beta": 2.0, "av_all_pairs": False}
+
+
+def check(p):
+    for k in ("n_x", "n_yz"):
+        if p[k] < 4:
+            raise ValueError(f"{k}={p[k]} must be >= 4")
+    for k in ("L", "rho_L", "rho_R", "cs"):
+        if not p[k] > 0:
+            raise ValueError(f"{k}={p[k]} must be > 0")
+
+
+def build(p, physics):
+    L = p["L"]
+    dx = L / p["n_x"]
+    nyz = p["n_yz"]
+    W = nyz * dx
+    m = p["rho_L"] * dx**3
+    left = lattice(p["n_x"], nyz, nyz, dx, dx, dx, (-L, -0.5 * W, -0.5 * W))
+    nyz_r = max(2, int(round(nyz * (p["rho_R"] / p["rho_L"]) ** (1 / 3))))
+    dyz = W / nyz_r
+    dx_r = m / (p["rho_R"] * dyz * dyz)
+    nx_r = int(round(L / dx_r))
+    dx_r = L / nx_r
+    right = lattice(nx_r, nyz_r, nyz_r, dx_r, dyz, dyz, (0.0, -0.5 * W, -0.5 * W))
+    m_r = p["rho_R"] * L * W * W / len(right)
+    pos = np.concatenate([left, right])
+    vel = np.zeros_like(pos)
+    vel[: len(left), 0] = p["v_L"]
+    vel[len(left):, 0] = p["v_R"]
+    mass = np.concatenate([np.full(len(left), m), np.full(len(right), m_r)])
+    h = np.concatenate([np.full(len(left), 1.2 * dx), np.full(len(right), 1.2 * dx_r)])
+    N = len(pos)
+    physics.update(cs0=p["cs"], box=[2 * L, W, W])
+    parts = Particles(pos, vel, mass, h, np.full(N, GAS, np.int8), np.arange(N))
+    return Snapshot(parts, config={"setup": {"problem": "sod", **p}, "physics": physics})
