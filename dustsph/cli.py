@@ -72,6 +72,42 @@ def _cmd_run(args):
     print(final)
 
 
+def _cmd_relax(args):
+    import shutil
+    import tempfile
+
+    from .integrate import parse_time, run
+    from .io import read_snapshot
+
+    ic = read_snapshot(args.ic)
+    if ic.particles.count(1):
+        raise ValueError(f"{args.ic} holds dust; relax evolves a gas-only disc")
+    out = Path(args.output)
+    rundir = Path(args.rundir) if args.rundir else out.with_suffix("").with_name(out.stem + "_run")
+    final = run(args.ic, rundir, duration=parse_time(args.duration), dt_out=parse_time(args.dt_out),
+                physics_overrides=_physics_overrides(args), echo=not args.quiet)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.")
+    import os
+
+    os.close(fd)
+    shutil.copyfile(final, tmp)
+    os.replace(tmp, out)
+    print(out)
+
+
+def _cmd_add_dust(args):
+    from .dust import add_dust
+    from .io import read_snapshot, write_snapshot
+
+    out = Path(args.output)
+    snap = read_snapshot(args.relaxed)
+    new = add_dust(snap, args.grain_size, args.dust_fraction, args.grain_density)
+    write_snapshot(out, new)
+    print(f"added {new.particles.count(1)} dust particles of {new.config['dust']['grain_label']} "
+          f"({new.grain_size_cm:g} cm) -> {out}")
+
+
 def _cmd_info(args):
     from .io import read_snapshot
 
@@ -131,6 +167,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter")
     s.add_argument("--quiet", action="store_true", help="log to RUNDIR/run.log only")
     s.set_defaults(func=_cmd_run)
+
+    s = sub.add_parser("relax", help="evolve a gas-only disc and write the relaxed state")
+    s.add_argument("ic")
+    s.add_argument("--duration", default="8orbits", help="relaxation time (default 8orbits = 8 orbits at 100 au)")
+    s.add_argument("--dt-out", default="1orbit", help="snapshot interval in the run directory")
+    s.add_argument("--rundir", help="where the relaxation snapshots go (default: OUTPUT stem + _run)")
+    s.add_argument("-o", "--output", required=True, help="relaxed snapshot")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter")
+    s.add_argument("--quiet", action="store_true")
+    s.set_defaults(func=_cmd_relax)
+
+    s = sub.add_parser("add-dust", help="put dust particles on top of the gas of a relaxed snapshot")
+    s.add_argument("relaxed")
+    s.add_argument("--grain-size", required=True, help="grain radius with unit: 1um, 100um, 1mm, 10cm, 1m, 10m "
+                   "(a plain number is cm)")
+    s.add_argument("--dust-fraction", type=float, default=0.01, help="dust mass / total mass (BF05: 0.01)")
+    s.add_argument("--grain-density", type=float, default=1.0, help="intrinsic grain density [g/cm^3]")
+    s.add_argument("-o", "--output", required=True)
+    s.set_defaults(func=_cmd_add_dust)
 
     s = sub.add_parser("info", help="describe snapshot files")
     s.add_argument("files", nargs="+")

@@ -20,6 +20,7 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "M_star": (1.0, "star mass [M_sun = code mass]"),
     "r_acc": (0.004, "accretion radius [code length]; particles inside are accreted"),
     "r_escape": (0.0, "escape radius [code length], 0 = none; particles beyond are removed and counted"),
+    "gravity_integrator": ("kepler", "drift in the star's field: 'kepler' (exact orbits) or 'leapfrog' (BF05 substeps)"),
     "grav_C": (1.0, "gravity substep factor on sqrt(h/|f|) (BF05: 1) [-]"),
     "grav_orbit": (0.05, "gravity substep cap as a fraction of 1/Omega [-]"),
     "omega_z": (0.0, "vertical gravity -omega_z^2 z of a local box (settling tests) [1/code time], 0 = off"),
@@ -39,6 +40,7 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "drag_K": (1.0, "drag coefficient K for drag_mode constant-K [code density / code time]"),
     "drag_ts": (1.0, "stopping time for drag_mode constant-ts [code time]"),
     "drag_kernel": ("double-hump", "drag kernel: 'double-hump' (Laibe & Price 2012) or 'W' (BF05)"),
+    "drag_normalise": (True, "divide pair drag by the mean kernel sum (S_i + S_j) / 2: exact uniform-mixture rate"),
     "drag_substeps": (0, "drag substeps per half step, 0 = automatic from t_s (BF05 by hand: 1, 5, 25, 100)"),
     "drag_substep_factor": (1.0, "automatic substeps: dt_sub <= factor * min t_s [-]"),
     "drag_max_substeps": (100, "upper limit of automatic drag substeps [-]"),
@@ -54,6 +56,7 @@ CHOICES = {
     "drag_scheme": ("implicit", "explicit"),
     "drag_mode": ("physical", "constant-K", "constant-ts"),
     "drag_kernel": ("double-hump", "W"),
+    "gravity_integrator": ("kepler", "leapfrog"),
 }
 
 

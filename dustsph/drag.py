@@ -18,6 +18,11 @@ Pairwise SPH drag (BF05 13, 16) with sigma = D = 3 (not BF05's 1/D; PHYSICS.md s
 with Dbar the average of the drag kernels with h_i and h_j (double hump by default, W as BF05 optional).
 c_ij / m_j is symmetric, so with backreaction every pair exchanges equal and opposite momentum.
 
+Normalisation (``drag_normalise``, default on; our addition): on a lattice the discrete sum gives a uniform
+mixture the rate S / t_s with S = sum_j (m_j/rho_j) D_ij != 1 (measured: W 0.65 and double hump 0.97 with dust
+on top of gas, 0.995 and 1.008 body-centred). Dividing each pair coefficient by (S_i + S_j) / 2 keeps the pair
+symmetry (momentum conservation) and makes the rate exact for any isotropic arrangement.
+
 Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
 its own 3x3 system exactly. With backreaction the coupled system is solved by conjugate gradients in the
@@ -68,9 +73,36 @@ def stopping_time(s, rho_int, rho_g, cs, dv, lam_rho):
 
 
 @nb.njit(cache=True, parallel=True)
+def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_kind, out):
+    """S_i = sum_j (m_j / rho_j) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) over the other species: the drag rate of a
+    uniform isotropic mixture is S_i / t_s, so dividing c_ij by (S_i + S_j) / 2 makes it exact."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        si = species[i]
+        acc = 0.0
+        for k in range(offs[t], offs[t + 1]):
+            j = nbr[k]
+            if species[j] == si:
+                continue
+            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 == 0.0:
+                continue
+            r = np.sqrt(r2)
+            hbar = 0.5 * (h[i] + h[j])
+            dbar = 0.5 * (drag_kernel(r, h[i], kernel_kind) + drag_kernel(r, h[j], kernel_kind))
+            acc += mass[j] / rho_own[j] * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+        out[i] = acc
+
+
+@nb.njit(cache=True, parallel=True)
 def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, cs, mode, s, rho_int,
-                      lam_rho, k_const, ts_const, kernel_kind, backreaction, coef, regimes, trace):
-    """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij."""
+                      lam_rho, k_const, ts_const, kernel_kind, backreaction, norm, coef, regimes, trace):
+    """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij.
+
+    ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none."""
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         si = species[i]
@@ -107,6 +139,8 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             hbar = 0.5 * (h[i] + h[j])
             dbar = 0.5 * (drag_kernel(r, h[i], kernel_kind) + drag_kernel(r, h[j], kernel_kind))
             c = 3.0 * mass[j] * kk / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            if norm[0] >= 0.0:
+                c /= 0.5 * (norm[i] + norm[j])
             coef[k] = c
             tr += c
         trace[i] = tr

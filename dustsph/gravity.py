@@ -1,4 +1,12 @@
-"""Point-mass star gravity, operator-split into substeps (BF05 section 3.4), and accretion.
+"""Point-mass star gravity, operator-split from the hydrodynamics (BF05 section 3.4), and accretion.
+
+Two integrators of the drift in the star's field (``gravity_integrator``):
+
+- ``kepler`` (default): each particle follows its exact two-body orbit over the step (universal-variable
+  Kepler propagation, e.g. Danby 1988 section 6.9; Vallado's KEPLER algorithm), so the split
+  K(dt/2) D_kepler(dt) K(dt/2) is the Wisdom-Holman map: no gravity substeps, energy and angular momentum of
+  a test particle conserved to round-off for any dt.
+- ``leapfrog`` (BF05): the sub-cycled leapfrog below.
 
 The star (mass M_star, G = 1) is fixed at the origin; there is no self-gravity. Within a step of length dt
 each particle integrates its own motion in the star's field with a kick-drift-kick leapfrog over
@@ -76,6 +84,69 @@ def drift_free(targets, pos, vel, dt, box):
             if L > 0.0:
                 x -= L * np.floor(x / L + 0.5)
             pos[i, k] = x
+
+
+@nb.njit(cache=True, inline="always")
+def _stumpff(psi):
+    if psi > 1e-6:
+        sp = np.sqrt(psi)
+        return (1.0 - np.cos(sp)) / psi, (sp - np.sin(sp)) / (sp * psi)
+    if psi < -1e-6:
+        sp = np.sqrt(-psi)
+        return (1.0 - np.cosh(sp)) / psi, (np.sinh(sp) - sp) / (sp * -psi)
+    return 0.5 - psi / 24.0 + psi * psi / 720.0, 1.0 / 6.0 - psi / 120.0 + psi * psi / 5040.0
+
+
+@nb.njit(cache=True)
+def kepler_step(r0v, v0v, gm, dt):
+    """Exact two-body propagation of (r0, v0) by dt around a mass gm at the origin (universal variables)."""
+    sqmu = np.sqrt(gm)
+    r0 = np.sqrt(r0v[0] ** 2 + r0v[1] ** 2 + r0v[2] ** 2)
+    v02 = v0v[0] ** 2 + v0v[1] ** 2 + v0v[2] ** 2
+    rv = r0v[0] * v0v[0] + r0v[1] * v0v[1] + r0v[2] * v0v[2]
+    alpha = 2.0 / r0 - v02 / gm
+    if alpha > 0.0:  # bound orbit: whole periods change nothing
+        period = 2.0 * np.pi / (sqmu * alpha**1.5)
+        dt = dt - period * np.floor(dt / period)
+        chi = sqmu * dt * alpha
+    else:
+        chi = sqmu * dt / r0
+    sig = rv / sqmu
+    r = r0
+    for it in range(100):
+        psi = chi * chi * alpha
+        c2, c3 = _stumpff(psi)
+        tt = chi**3 * c3 + sig * chi * chi * c2 + r0 * chi * (1.0 - psi * c3)
+        r = chi * chi * c2 + sig * chi * (1.0 - psi * c3) + r0 * (1.0 - psi * c2)
+        dchi = (sqmu * dt - tt) / r
+        chi += dchi
+        if abs(dchi) <= 1e-15 * max(abs(chi), 1e-300):
+            break
+    psi = chi * chi * alpha
+    c2, c3 = _stumpff(psi)
+    f = 1.0 - chi * chi * c2 / r0
+    g = dt - chi**3 * c3 / sqmu
+    out_r = np.empty(3)
+    for k in range(3):
+        out_r[k] = f * r0v[k] + g * v0v[k]
+    rn = np.sqrt(out_r[0] ** 2 + out_r[1] ** 2 + out_r[2] ** 2)
+    fd = sqmu * chi * (psi * c3 - 1.0) / (rn * r0)
+    gd = 1.0 - chi * chi * c2 / rn
+    out_v = np.empty(3)
+    for k in range(3):
+        out_v[k] = fd * r0v[k] + gd * v0v[k]
+    return out_r, out_v
+
+
+@nb.njit(cache=True, parallel=True)
+def drift_kepler(targets, pos, vel, gm, dt):
+    """Advance ``targets`` by dt along their exact orbits around the star."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        r, v = kepler_step(pos[i], vel[i], gm, dt)
+        for k in range(3):
+            pos[i, k] = r[k]
+            vel[i, k] = v[k]
 
 
 def star_acceleration(pos: np.ndarray, gm: float) -> np.ndarray:

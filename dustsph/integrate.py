@@ -22,11 +22,11 @@ import numpy as np
 from . import __version__, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
 from .density import HConvergenceError, compute_densities, solve_h
-from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_dust, lambda_rho_code,
-                   pair_coefficients)
+from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_dust, kernel_sums,
+                   lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed
 from .forces import hydro_accel
-from .gravity import drift_free, drift_in_star_field
+from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
 from .kernel import drag_kernel_code
 from .neighbours import symmetric
@@ -118,10 +118,16 @@ class Simulation:
         if self.has_drag:
             self.coef = np.zeros(len(self.nbr))
             regimes = np.zeros((n, len(REGIME_NAMES)), np.int64)
+            norm = np.full(1, -1.0)
+            if ph["drag_normalise"]:
+                norm = np.zeros(n)
+                kernel_sums(targets, self.offs, self.nbr, p.pos, p.mass, p.h, p.species, self.box, p.rho,
+                            self.drag_kernel, norm)
+                self.kernel_sum = norm
             pair_coefficients(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species,
                               self.box, p.rho, cs, self.drag_mode, self.s_code, self.rho_int, self.lam_rho,
                               ph["drag_K"], ph["drag_ts"], self.drag_kernel, bool(ph["backreaction"]),
-                              self.coef, regimes, self.trace)
+                              norm, self.coef, regimes, self.trace)
             self.last_regimes = regimes.sum(axis=0)
             self.regime_counts += self.last_regimes
             if ph["drag_scheme"] == "explicit":
@@ -208,7 +214,10 @@ class Simulation:
         ph = self.phys
         t0 = _time.perf_counter()
         targets = np.arange(p.n, dtype=np.int64)
-        if ph["gravity"]:
+        if ph["gravity"] and ph["gravity_integrator"] == "kepler":
+            drift_kepler(targets, p.pos, p.vel, float(ph["M_star"]), dt)
+            self.stats["grav_substeps_max"] = 1
+        elif ph["gravity"]:
             nsub = np.zeros(p.n, np.int64)
             drift_in_star_field(targets, p.pos, p.vel, p.h, float(ph["M_star"]), ph["grav_C"], ph["grav_orbit"],
                                 dt, nsub)

@@ -1,0 +1,65 @@
+"""DUSTYWAVE (Laibe & Price 2011): a linear sound wave in a gas-dust mixture in a 3D periodic slab.
+
+Both fluids start with rho = rho0 (1 + A sin kx) (particles displaced, equal masses) and v = A c_s sin kx;
+the exact solution (tests/exact.py) follows from the 4x4 linear system whose eigenvalues are the roots of
+the dispersion cubic (PHYSICS.md section 7). The dust lattice is shifted by half a spacing in y and z.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..io import Snapshot
+from ..particles import DUST, GAS, Particles
+from . import lattice
+
+PARAMS = {
+    "n_x": (64, "particles of each species per wavelength [-]"),
+    "n_yz": (6, "particles across the slab [-]"),
+    "wavelength": (1.0, "wavelength = slab length [code length]"),
+    "rho_gas": (1.0, "gas density [code density]"),
+    "dust_to_gas": (1.0, "dust-to-gas ratio [-]"),
+    "K": (1.0, "drag coefficient (drag_mode constant-K) [code density / code time]"),
+    "cs": (1.0, "isothermal sound speed [code velocity]"),
+    "amplitude": (1e-4, "relative amplitude A of the density and velocity (in c_s) perturbations [-]"),
+}
+PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_pairs": False}
+
+
+def check(p):
+    for k in ("n_x", "n_yz"):
+        if p[k] < 4:
+            raise ValueError(f"{k}={p[k]} must be >= 4")
+    for k in ("wavelength", "rho_gas", "dust_to_gas", "K", "cs", "amplitude"):
+        if not p[k] > 0:
+            raise ValueError(f"{k}={p[k]} must be > 0")
+
+
+def build(p, physics):
+    lam = p["wavelength"]
+    n = p["n_x"]
+    dx = lam / n
+    nyz = p["n_yz"]
+    W = nyz * dx
+    k = 2 * math.pi / lam
+    A = p["amplitude"]
+    g = lattice(n, nyz, nyz, dx, dx, dx, (0.0, -0.5 * W, -0.5 * W))
+    d = g.copy()
+    d[:, 1:] += 0.5 * dx
+    d[:, 1:] -= W * np.floor(d[:, 1:] / W + 0.5)
+    pos = np.concatenate([g, d])
+    x0 = pos[:, 0].copy()
+    pos[:, 0] = x0 + (A / k) * np.cos(k * x0)
+    N = len(g)
+    vel = np.zeros_like(pos)
+    vel[:, 0] = A * p["cs"] * np.sin(k * pos[:, 0])
+    mg = p["rho_gas"] * lam * W * W / N
+    md = p["dust_to_gas"] * mg
+    mass = np.concatenate([np.full(N, mg), np.full(N, md)])
+    species = np.concatenate([np.full(N, GAS, np.int8), np.full(N, DUST, np.int8)])
+    h = np.full(2 * N, 1.2 * dx / 2 ** (1 / 3))
+    physics.update(cs0=p["cs"], box=[lam, W, W], drag_K=p["K"])
+    parts = Particles(pos, vel, mass, h, species, np.arange(2 * N))
+    return Snapshot(parts, config={"setup": {"problem": "dustywave", **p}, "physics": physics},
+                    grain_size_cm=0.0, grain_density_gcc=physics["grain_density_gcc"])

@@ -1,0 +1,38 @@
+"""Density and h of a uniform lattice; h-n convergence for random and disc-like sets."""
+import numpy as np
+
+from dustsph import setups
+from dustsph.density import compute_densities, solve_h
+from dustsph.integrate import Simulation
+from dustsph.kernel import kernel_w
+from dustsph.neighbours import symmetric
+
+
+def test_lattice_density_within_half_percent():
+    snap = setups.make("box", ["n_x=16", "rho=2.5"])
+    sim = Simulation(snap)
+    assert np.all(np.abs(sim.p.rho / 2.5 - 1) < 5e-3)
+    # converged: h = hfact n^-1/3 with n the kernel-summed number density
+    n = 16**3
+    assert np.allclose(sim.p.h, 1.2 * (n / 1.0) ** (-1 / 3), rtol=2e-2)
+
+
+def test_h_converged_random_cloud():
+    rng = np.random.default_rng(0)
+    n = 2000
+    pos = rng.standard_normal((n, 3)) * np.array([1.0, 1.0, 0.2])
+    mass = rng.uniform(0.5, 2.0, n)
+    species = (rng.random(n) < 0.5).astype(np.int8)
+    h = np.full(n, 0.05)  # poor guess on purpose
+    box = np.zeros(3)
+    targets = np.arange(n)
+    tree = solve_h(pos, h, box, targets, 1.2, 1e-10)
+    tree.refit(h)
+    offs, nbr = symmetric(tree, h, targets)
+    _, _, numden = compute_densities(pos, h, mass, species, box, targets, offs, nbr)
+    assert np.allclose(h, 1.2 * numden ** (-1 / 3), rtol=1e-8)
+    # brute-force number density for a few particles
+    for i in range(0, n, 97):
+        r = np.linalg.norm(pos - pos[i], axis=1)
+        ref = sum(kernel_w(x, h[i]) for x in r)
+        assert abs(ref / numden[i] - 1) < 1e-12

@@ -1,0 +1,66 @@
+"""Tree neighbour search against scipy's cKDTree (brute force), open and periodic, uniform and disc-like h."""
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from dustsph.neighbours import Tree, gather, symmetric
+
+
+def _csr_sets(offs, nbr):
+    return [set(nbr[offs[i]:offs[i + 1]].tolist()) for i in range(len(offs) - 1)]
+
+
+def _disc_points(n, rng):
+    # Sigma ~ R^-1.5 from 0.005 to 3 (0.5 to 300 au), thin Gaussian layer, h ~ local spacing
+    a = 0.5
+    R = (0.005**a + rng.random(n) * (3.0**a - 0.005**a)) ** (1 / a)
+    phi = rng.uniform(0, 2 * np.pi, n)
+    z = 0.05 * R * rng.standard_normal(n)
+    pos = np.stack([R * np.cos(phi), R * np.sin(phi), z], 1)
+    h = 0.3 * (R / 3.0) ** 1.25 + 1e-4
+    return pos, h
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("kind", ["box", "disc"])
+def test_neighbours_match_ckdtree(periodic, kind):
+    rng = np.random.default_rng(3)
+    if kind == "box":
+        n = 3000
+        L = 1.0
+        pos = rng.uniform(-0.5, 0.5, (n, 3))
+        h = rng.uniform(0.03, 0.09, n)
+        box = np.array([L, L, L]) if periodic else np.zeros(3)
+    else:
+        if periodic:
+            pytest.skip("discs are not periodic")
+        n = 4000
+        pos, h = _disc_points(n, rng)
+        box = np.zeros(3)
+        assert h.max() / h.min() >= 500
+    tree = Tree(pos, h, box)
+    targets = np.arange(n)
+    ref = cKDTree(pos + (0.5 if periodic else 0.0), boxsize=box if periodic else None)
+    # gather with r < 2h
+    offs, nbr = gather(tree, h, targets, 2 * h)
+    got = _csr_sets(offs, nbr)
+    for i in range(0, n, 7):
+        exp = set(ref.query_ball_point(pos[i] + (0.5 if periodic else 0.0), 2 * h[i] * (1 - 1e-12)))
+        extra = got[i] - exp
+        d = np.linalg.norm(pos[list(extra)] - pos[i], axis=1) if extra else np.array([])
+        assert exp <= got[i] and (len(extra) == 0 or np.all(np.abs(d - 2 * h[i]) < 1e-9))
+    # symmetric: r < 2 max(h_i, h_j), checked against an all-pairs search within 2 h_max
+    offs, nbr = symmetric(tree, h, targets)
+    got = _csr_sets(offs, nbr)
+    pairs = ref.query_pairs(2 * h.max(), output_type="ndarray")
+    pi, pj = pairs[:, 0], pairs[:, 1]
+    dvec = pos[pi] - pos[pj]
+    if periodic:
+        dvec -= box * np.round(dvec / box)
+    r = np.linalg.norm(dvec, axis=1)
+    keep = r < 2 * np.maximum(h[pi], h[pj])
+    exp = [{i} for i in range(n)]
+    for a, b in zip(pi[keep], pj[keep]):
+        exp[a].add(b)
+        exp[b].add(a)
+    assert got == exp
