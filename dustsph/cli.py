@@ -61,6 +61,7 @@ def _cmd_run(args):
     from .io import read_snapshot
 
     ic = read_snapshot(args.ic)  # validates the file before anything is written
+    ic.particles.validate()
     tmax = parse_time(args.tmax) if args.tmax is not None else None
     duration = parse_time(args.duration) if args.duration is not None else None
     if tmax is None and duration is None:

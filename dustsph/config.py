@@ -27,6 +27,8 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "zeta": (0.1, "artificial viscosity parameter (BF05's zeta, the usual alpha) [-]"),
     "av_beta": (0.0, "quadratic (beta) viscosity on approaching pairs [-]"),
     "av_all_pairs": (True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)"),
+    "kernel": ("M4", "SPH kernel: 'M4' cubic spline (BF05, support 2h) or 'M6' quintic (support 3h)"),
+    "gradh": (False, "pressure force with grad-h terms, P_i/(Omega_i rho_i^2) grad W(h_i) + (i<->j); else BF05's averaged kernel"),
     "hfact": (1.2, "h = hfact n^-1/3 (about 58 neighbours) [-]"),
     "h_tol": (1e-8, "relative tolerance of the h-n Newton-Raphson [-]"),
     "courant": (0.4, "dt = courant * min h / (c + 0.6 (zeta c + beta mu)) (BF05: 0.4) [-]"),
@@ -57,6 +59,7 @@ CHOICES = {
     "drag_mode": ("physical", "constant-K", "constant-ts"),
     "drag_kernel": ("double-hump", "W"),
     "gravity_integrator": ("kepler", "leapfrog"),
+    "kernel": ("M4", "M6"),
 }
 
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernel import CNORM, dw_shape, kernel_w, w_shape
+from .kernel import dwk, kernel_dwdhk, kernel_wk, support, wk
 from .neighbours import Tree, gather, min_image
 
-SEARCH_FACTOR = 1.25  # gather radius = 2 h_guess * SEARCH_FACTOR
+SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 
 
 class HConvergenceError(RuntimeError):
@@ -27,23 +27,25 @@ class HConvergenceError(RuntimeError):
 
 
 @nb.njit(cache=True, parallel=True)
-def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, hout, status):
+def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status):
     """status: 0 ok, 1 needs a larger search radius, 2 not converged."""
     target = hfact * hfact * hfact
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         s = offs[t]
         e = offs[t + 1]
-        hmax = 0.5 * radius[t]
-        # value at the largest h the search radius allows
-        gmax = -target
+        rr = np.empty(e - s)  # candidate distances, computed once
         for k in range(s, e):
             j = nbr[k]
             dx = min_image(pos[i, 0] - pos[j, 0], box[0])
             dy = min_image(pos[i, 1] - pos[j, 1], box[1])
             dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
-            gmax += CNORM * w_shape(r / hmax)
+            rr[k - s] = np.sqrt(dx * dx + dy * dy + dz * dz)
+        hmax = radius[t] / rsup
+        # value at the largest h the search radius allows
+        gmax = -target
+        for k in range(e - s):
+            gmax += wk(rr[k] / hmax, kk)
         if gmax < 0.0:
             status[t] = 1
             hout[t] = hmax
@@ -55,16 +57,12 @@ def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, ho
         for it in range(maxit):
             g = -target
             dg = 0.0
-            for k in range(s, e):
-                j = nbr[k]
-                dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-                dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-                dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-                r = np.sqrt(dx * dx + dy * dy + dz * dz)
-                q = r / h
-                if q < 2.0:
-                    g += CNORM * w_shape(q)
-                    dg -= CNORM * q * dw_shape(q) / h
+            inv = 1.0 / h
+            for k in range(e - s):
+                q = rr[k] * inv
+                if q < rsup:
+                    g += wk(q, kk)
+                    dg -= q * dwk(q, kk) * inv
             if g < 0.0:
                 a = h
             else:
@@ -82,21 +80,24 @@ def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, ho
 
 
 @nb.njit(cache=True, parallel=True)
-def _densities(targets, offs, nbr, pos, box, h, mass, species, rho_g, rho_d, numden):
+def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d, numden, drho_own_dh):
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         hi = h[i]
         sg = 0.0
         sd = 0.0
         sn = 0.0
+        dh = 0.0
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             dx = min_image(pos[i, 0] - pos[j, 0], box[0])
             dy = min_image(pos[i, 1] - pos[j, 1], box[1])
             dz = min_image(pos[i, 2] - pos[j, 2], box[2])
             r = np.sqrt(dx * dx + dy * dy + dz * dz)
-            w = kernel_w(r, hi)
+            w = kernel_wk(r, hi, kk)
             sn += w
+            if species[j] == species[i]:
+                dh += mass[j] * kernel_dwdhk(r, hi, kk)
             if species[j] == 0:
                 sg += mass[j] * w
             else:
@@ -104,9 +105,10 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, rho_g, rho_d, num
         rho_g[i] = sg
         rho_d[i] = sd
         numden[i] = sn
+        drho_own_dh[i] = dh
 
 
-def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None):
+def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0):
     """Solve h for ``targets`` in place; returns (tree, offs, nbr) of the final gather lists.
 
     Raises
@@ -118,7 +120,8 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None):
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     if tree is None:
         tree = Tree(pos, h, box)
-    radius = 2.0 * SEARCH_FACTOR * h[targets]
+    rsup = support(kk)
+    radius = rsup * SEARCH_FACTOR * h[targets]
     todo = np.arange(len(targets))
     offs_all = nbr_all = None
     for attempt in range(60):
@@ -126,7 +129,7 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None):
         offs, nbr = gather(tree, h, tsub, radius[todo])
         hout = np.empty(len(tsub))
         status = np.zeros(len(tsub), np.int8)
-        _solve_h(tsub, offs, nbr, pos, box, h, radius[todo], hfact, tol, maxit, hout, status)
+        _solve_h(tsub, offs, nbr, pos, box, h, radius[todo], hfact, tol, maxit, kk, rsup, hout, status)
         h[tsub] = hout
         if np.any(status == 2):
             bad = tsub[status == 2]
@@ -142,13 +145,14 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None):
     return tree
 
 
-def compute_densities(pos, h, mass, species, box, targets, offs, nbr):
-    """rho_gas, rho_dust and number density at ``targets`` from neighbour lists that contain every j with
-    r_ij < 2 h_i (the symmetric lists do)."""
+def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0):
+    """rho_gas, rho_dust, number density and d(rho_own)/dh at ``targets`` from neighbour lists that contain
+    every j with r_ij < 2 h_i (the symmetric lists do)."""
     n = len(mass)
     rho_g = np.zeros(n)
     rho_d = np.zeros(n)
     numden = np.zeros(n)
+    drho_dh = np.zeros(n)
     _densities(np.ascontiguousarray(targets, dtype=np.int64), offs, nbr, pos, np.asarray(box, dtype=np.float64),
-               h, mass, species, rho_g, rho_d, numden)
-    return rho_g, rho_d, numden
+               h, mass, species, kk, rho_g, rho_d, numden, drho_dh)
+    return rho_g, rho_d, numden, drho_dh

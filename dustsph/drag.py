@@ -38,7 +38,7 @@ import numba as nb
 import numpy as np
 
 from . import units
-from .kernel import drag_kernel
+from .kernel import drag_kernel_k
 from .neighbours import min_image
 
 DRAG_MODES = {"physical": 0, "constant-K": 1, "constant-ts": 2}
@@ -73,7 +73,7 @@ def stopping_time(s, rho_int, rho_g, cs, dv, lam_rho):
 
 
 @nb.njit(cache=True, parallel=True)
-def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_kind, out):
+def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_kind, kk, out):
     """S_i = sum_j (m_j / rho_j) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) over the other species: the drag rate of a
     uniform isotropic mixture is S_i / t_s, so dividing c_ij by (S_i + S_j) / 2 makes it exact."""
     for t in nb.prange(targets.shape[0]):
@@ -92,14 +92,14 @@ def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_
                 continue
             r = np.sqrt(r2)
             hbar = 0.5 * (h[i] + h[j])
-            dbar = 0.5 * (drag_kernel(r, h[i], kernel_kind) + drag_kernel(r, h[j], kernel_kind))
+            dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
             acc += mass[j] / rho_own[j] * dbar * r2 / (r2 + ETA2 * hbar * hbar)
         out[i] = acc
 
 
 @nb.njit(cache=True, parallel=True)
 def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, cs, mode, s, rho_int,
-                      lam_rho, k_const, ts_const, kernel_kind, backreaction, norm, coef, regimes, trace):
+                      lam_rho, k_const, ts_const, kernel_kind, kk, backreaction, norm, coef, regimes, trace):
     """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij.
 
     ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none."""
@@ -124,21 +124,21 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             d = i if si == 1 else j
             g = j if si == 1 else i
             if mode == 1:
-                kk = k_const
+                kcoef = k_const
             elif mode == 2:
-                kk = rho_own[d] / ts_const
+                kcoef = rho_own[d] / ts_const
             else:
                 dvx = vel[d, 0] - vel[g, 0]
                 dvy = vel[d, 1] - vel[g, 1]
                 dvz = vel[d, 2] - vel[g, 2]
                 dv = np.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
                 ts, reg = stopping_time(s, rho_int, rho_own[g], 0.5 * (cs[d] + cs[g]), dv, lam_rho)
-                kk = rho_own[d] / ts
+                kcoef = rho_own[d] / ts
                 if si == 1:
                     regimes[t, reg] += 1
             hbar = 0.5 * (h[i] + h[j])
-            dbar = 0.5 * (drag_kernel(r, h[i], kernel_kind) + drag_kernel(r, h[j], kernel_kind))
-            c = 3.0 * mass[j] * kk / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
+            c = 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
             if norm[0] >= 0.0:
                 c /= 0.5 * (norm[i] + norm[j])
             coef[k] = c

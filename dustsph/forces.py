@@ -19,7 +19,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernel import kernel_f
+from .kernel import kernel_fk
 from .neighbours import min_image
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
@@ -27,7 +27,7 @@ ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
 
 @nb.njit(cache=True, parallel=True)
 def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pres, cs, theta, inv_rho_int,
-                zeta, beta, all_pairs, acc, vsig_max):
+                zeta, beta, all_pairs, gradh, omega, kk, acc, vsig_max):
     """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle.
 
     ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
@@ -54,11 +54,18 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
             r2 = dx * dx + dy * dy + dz * dz
             r = np.sqrt(r2)
             hj = h[j]
-            fbar = 0.5 * (kernel_f(r, hi) + kernel_f(r, hj))  # grad_i W_ij = fbar * r_ij
+            fi = kernel_fk(r, hi, kk)
+            fj = kernel_fk(r, hj, kk)
+            fbar = 0.5 * (fi + fj)  # grad_i W_ij = fbar * r_ij
             if si == 0 and sj == 0:
                 ri = rho_own[i]
                 rj = rho_own[j]
-                term = pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)
+                if gradh:
+                    pterm = (pres[i] * theta[i] / (omega[i] * ri * ri) * fi
+                             + pres[j] * theta[j] / (omega[j] * rj * rj) * fj)
+                else:
+                    pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
+                term = 0.0
                 vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
                 if vdotr < 0.0 or all_pairs:
                     hbar = 0.5 * (hi + hj)
@@ -70,7 +77,7 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
                         if -mu > vmax:
                             vmax = -mu
                     term += visc / (0.5 * (ri + rj))
-                c = -mass[j] * term * fbar
+                c = -mass[j] * (term * fbar + pterm)
             elif si == 0:  # gas i, dust j: mixed pressure on gas (eq. 12)
                 c = -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar
             else:  # dust i, gas j: mixed pressure on dust (eq. 15)

@@ -28,7 +28,7 @@ from .eos import eos_code, sound_speed
 from .forces import hydro_accel
 from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
-from .kernel import drag_kernel_code
+from .kernel import drag_kernel_code, kernel_code, support
 from .neighbours import symmetric
 from .particles import DUST, GAS
 
@@ -63,6 +63,7 @@ class Simulation:
         self.lam_rho = lambda_rho_code(phys["sigma_H2_cm2"])
         self.drag_mode = drag_mode_code(phys["drag_mode"])
         self.drag_kernel = drag_kernel_code(phys["drag_kernel"])
+        self.kk = kernel_code(phys["kernel"])
         eos_code(phys["eos"])
         self.regime_counts = np.zeros(len(REGIME_NAMES), np.int64)
         self.stats = {"drag_substeps": 0, "cg_iterations": 0, "grav_substeps_max": 0, "grav_substeps_mean": 0.0}
@@ -86,19 +87,26 @@ class Simulation:
         targets = np.arange(n, dtype=np.int64)
         t0 = _time.perf_counter()
         try:
-            tree = solve_h(p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"])
+            tree = solve_h(p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"], kk=self.kk)
         except HConvergenceError as e:
             raise SimulationError(f"t={self.time:.6g}: {e}") from None
         t1 = _time.perf_counter()
+        per = self.box > 0
+        if per.any():
+            reach = support(self.kk) * float(p.h.max())
+            if np.any(reach >= 0.5 * self.box[per]):
+                raise SimulationError(f"t={self.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
+                                      f"{self.box.tolist()}: use a larger box (more particles across) or a smaller hfact")
         tree.refit(p.h)
-        self.offs, self.nbr = symmetric(tree, p.h, targets)
+        self.offs, self.nbr = symmetric(tree, p.h, targets, support(self.kk))
         t2 = _time.perf_counter()
-        rho_g, rho_d, numden = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets, self.offs,
-                                                 self.nbr)
+        rho_g, rho_d, numden, drho_dh = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets,
+                                                          self.offs, self.nbr, self.kk)
         gas = p.species == GAS
         self.rho_gas_at = rho_g
         self.rho_dust_at = rho_d
         p.rho[:] = np.where(gas, rho_g, rho_d)
+        omega = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)
         cs = sound_speed(p.pos, ph)
         self.cs = cs
         pres = np.where(gas, cs * cs * rho_g, 0.0)
@@ -108,7 +116,7 @@ class Simulation:
         vsig = np.zeros(n)
         hydro_accel(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species, self.box, p.rho,
                     pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
-                    acc, vsig)
+                    bool(ph["gradh"]), omega, self.kk, acc, vsig)
         if ph["omega_z"] > 0:
             acc[:, 2] -= ph["omega_z"] ** 2 * p.pos[:, 2]
         t4 = _time.perf_counter()
@@ -122,11 +130,11 @@ class Simulation:
             if ph["drag_normalise"]:
                 norm = np.zeros(n)
                 kernel_sums(targets, self.offs, self.nbr, p.pos, p.mass, p.h, p.species, self.box, p.rho,
-                            self.drag_kernel, norm)
+                            self.drag_kernel, self.kk, norm)
                 self.kernel_sum = norm
             pair_coefficients(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species,
                               self.box, p.rho, cs, self.drag_mode, self.s_code, self.rho_int, self.lam_rho,
-                              ph["drag_K"], ph["drag_ts"], self.drag_kernel, bool(ph["backreaction"]),
+                              ph["drag_K"], ph["drag_ts"], self.drag_kernel, self.kk, bool(ph["backreaction"]),
                               norm, self.coef, regimes, self.trace)
             self.last_regimes = regimes.sum(axis=0)
             self.regime_counts += self.last_regimes
@@ -257,6 +265,7 @@ class Simulation:
         """One kick-drift-kick step of length dt."""
         self.kick(0.5 * dt)
         self.drift(dt)
+        self._check_finite("drift")
         vpred = self.p.vel + 0.5 * dt * self.acc
         self.time += dt
         self.nstep += 1

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numba as nb
+import numpy as np
 
 CNORM = 1.0 / math.pi
 CDRAG = 10.0 / (9.0 * math.pi)
@@ -83,3 +84,104 @@ def drag_kernel_code(name: str) -> int:
         return DRAG_KERNELS[name]
     except KeyError:
         raise ValueError(f"drag_kernel {name!r} unknown; allowed: {', '.join(DRAG_KERNELS)}") from None
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Kernel families for the solver. Codes: 0 = M4 cubic (support 2h, BF05), 1 = M6 quintic (support 3h;
+# Schoenberg 1946, the default of Phantom), W = w(q) / h^3 with w normalised to unit integral.
+# On a displaced cubic lattice the M4 pressure force is off by 3-30 % depending on h/dx (the zeroth-order
+# error of the symmetric SPH gradient), M6 by < 1 % for h/dx >= 1 (measured; tests/test_kernel.py).
+# ---------------------------------------------------------------------------------------------------------
+KERNELS = {"M4": 0, "M6": 1}
+C_M6 = 1.0 / (120.0 * math.pi)
+
+
+def kernel_code(name: str) -> int:
+    try:
+        return KERNELS[name]
+    except KeyError:
+        raise ValueError(f"kernel {name!r} unknown; allowed: {', '.join(KERNELS)}") from None
+
+
+def support(kk: int) -> float:
+    """Support radius in units of h."""
+    return 2.0 if kk == 0 else 3.0
+
+
+@nb.njit(cache=True, inline="always")
+def wk(q, kk):
+    """Normalised dimensionless kernel w(q) of family kk (W = w / h^3)."""
+    if kk == 0:
+        return CNORM * w_shape(q)
+    if q >= 3.0:
+        return 0.0
+    t3 = 3.0 - q
+    s = t3 * t3 * t3 * t3 * t3
+    if q < 2.0:
+        t2 = 2.0 - q
+        s -= 6.0 * t2 * t2 * t2 * t2 * t2
+        if q < 1.0:
+            t1 = 1.0 - q
+            s += 15.0 * t1 * t1 * t1 * t1 * t1
+    return C_M6 * s
+
+
+@nb.njit(cache=True, inline="always")
+def dwk(q, kk):
+    """dw/dq of family kk (normalised)."""
+    if kk == 0:
+        return CNORM * dw_shape(q)
+    if q >= 3.0:
+        return 0.0
+    t3 = 3.0 - q
+    s = t3 * t3 * t3 * t3
+    if q < 2.0:
+        t2 = 2.0 - q
+        s -= 6.0 * t2 * t2 * t2 * t2
+        if q < 1.0:
+            t1 = 1.0 - q
+            s += 15.0 * t1 * t1 * t1 * t1
+    return -5.0 * C_M6 * s
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_wk(r, h, kk):
+    return wk(r / h, kk) / (h * h * h)
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_fk(r, h, kk):
+    """(1/r) dW/dr, finite at r = 0."""
+    q = r / h
+    h5 = h * h * h * h * h
+    if q < 1e-6:
+        q = 1e-6  # both families have dw/dq ~ -c q near 0
+    return dwk(q, kk) / (q * h5)
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_dwdhk(r, h, kk):
+    q = r / h
+    return -(3.0 * wk(q, kk) + q * dwk(q, kk)) / (h * h * h * h)
+
+
+def _drag_norm(kk):
+    """Constant c with D = c q^2 w(q) / h^3 of unit integral."""
+    q = np.linspace(0.0, support(kk), 200001)
+    f = np.array([q4 * wk(x, kk) for x, q4 in zip(q, q**4)])
+    integral = np.trapezoid(f, q) if hasattr(np, "trapezoid") else np.trapz(f, q)
+    return 1.0 / (4.0 * math.pi * integral)
+
+
+CDRAG_K = (_drag_norm(0), _drag_norm(1))
+_CD0, _CD1 = CDRAG_K
+
+
+@nb.njit(cache=True, inline="always")
+def drag_kernel_k(r, h, kind, kk):
+    """Drag kernel of family kk: kind 0 double hump c q^2 w(q)/h^3 (Laibe & Price 2012), kind 1 W itself."""
+    q = r / h
+    w = wk(q, kk) / (h * h * h)
+    if kind == 1:
+        return w
+    return (_CD0 if kk == 0 else _CD1) * q * q * w

@@ -8,7 +8,8 @@ bounding box and the largest h inside, so one structure answers both queries:
   from both sides and pair terms are antisymmetric).
 
 Results are compact CSR arrays (``start`` of length N+1 and ``nbr``), built in two passes (count, fill), each
-parallel over the queried particles in gather form, so they do not depend on the number of threads.
+parallel over the queried particles in gather form; the tree is built serially and each walk is serial, so the
+lists and their order depend only on the positions, never on the number of threads.
 Periodic boxes: ``box[k] > 0`` makes axis k periodic with that period (minimum image; requires 2h < box/2).
 Unlike BF05's single grid of small cells (section 3.2), the tree's cost does not degrade when h spans a
 factor 1000 across the disc.
@@ -160,7 +161,7 @@ def _box_dist2(x, lo, hi, box):
 def _walk(i, xi, rad_i, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, fill):
     """Count (fill=False) or write into ``out`` the neighbours of point xi.
 
-    mode 0: r < rad_i; mode 1: r < max(rad_i, 2 h_j).
+    mode 0: r < rad_i; mode m > 0: r < max(rad_i, m h_j) (m = kernel support in units of h).
     """
     stack = np.empty(256, np.int64)
     stack[0] = 0
@@ -170,8 +171,8 @@ def _walk(i, xi, rad_i, mode, pos, box, idx, start, end, left, right, lo, hi, hm
         sp -= 1
         node = stack[sp]
         rr = rad_i
-        if mode == 1:
-            rr = max(rad_i, 2.0 * hmax[node])
+        if mode > 0:
+            rr = max(rad_i, mode * hmax[node])
         if _box_dist2(xi, lo[node], hi[node], box) >= rr * rr:
             continue
         if left[node] < 0:
@@ -182,8 +183,8 @@ def _walk(i, xi, rad_i, mode, pos, box, idx, start, end, left, right, lo, hi, hm
                 dz = min_image(xi[2] - pos[j, 2], box[2])
                 r2 = dx * dx + dy * dy + dz * dz
                 lim = rad_i
-                if mode == 1:
-                    lim = max(rad_i, 2.0 * h[j])
+                if mode > 0:
+                    lim = max(rad_i, mode * h[j])
                 if r2 < lim * lim:
                     if fill:
                         out[cnt] = j
@@ -208,8 +209,6 @@ def _query(targets, xq, radius, mode, pos, box, idx, start, end, left, right, lo
     for t in nb.prange(nt):
         _walk(targets[t], xq[t], radius[t], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
               nbr[offs[t]:offs[t + 1]], True)
-        # sort each list so that sums run in a fixed order whatever the tree layout
-        nbr[offs[t]:offs[t + 1]].sort()
     return offs, nbr
 
 
@@ -220,7 +219,7 @@ def gather(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray):
                   h)
 
 
-def symmetric(tree: Tree, h: np.ndarray, targets: np.ndarray):
-    """CSR lists of all j with r_ij < 2 max(h_i, h_j) for each target i (itself included)."""
+def symmetric(tree: Tree, h: np.ndarray, targets: np.ndarray, support: float = 2.0):
+    """CSR lists of all j with r_ij < support * max(h_i, h_j) for each target i (itself included)."""
     targets = np.ascontiguousarray(targets, dtype=np.int64)
-    return _query(targets, tree.pos[targets], 2.0 * h[targets], 1, *tree.arrays(), h)
+    return _query(targets, tree.pos[targets], support * h[targets], float(support), *tree.arrays(), h)

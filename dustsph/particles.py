@@ -77,9 +77,9 @@ class Particles:
                 raise ValueError(f"particle {int(self.ids[bad])}: {name} is not finite ({arr[bad]})")
         if np.any(self.mass <= 0):
             i = int(np.argmin(self.mass))
-            raise ValueError(f"particle {int(self.ids[i])}: mass {self.mass[i]!r} must be > 0")
+            raise ValueError(f"particle {int(self.ids[i])}: mass {float(self.mass[i])!r} must be > 0")
         if np.any(self.h <= 0):
             i = int(np.argmin(self.h))
-            raise ValueError(f"particle {int(self.ids[i])}: smoothing_length {self.h[i]!r} must be > 0")
+            raise ValueError(f"particle {int(self.ids[i])}: smoothing_length {float(self.h[i])!r} must be > 0")
         if not np.all(np.isin(self.species, list(SPECIES_NAMES))):
             raise ValueError(f"unknown species codes {sorted(set(self.species.tolist()) - set(SPECIES_NAMES))}")

@@ -29,7 +29,7 @@ def test_h_converged_random_cloud():
     tree = solve_h(pos, h, box, targets, 1.2, 1e-10)
     tree.refit(h)
     offs, nbr = symmetric(tree, h, targets)
-    _, _, numden = compute_densities(pos, h, mass, species, box, targets, offs, nbr)
+    _, _, numden, _ = compute_densities(pos, h, mass, species, box, targets, offs, nbr)
     assert np.allclose(h, 1.2 * numden ** (-1 / 3), rtol=1e-8)
     # brute-force number density for a few particles
     for i in range(0, n, 97):

@@ -4,31 +4,34 @@ References: Price 2007, PASA 24, 159 (SPLASH: slices, column maps, the column-in
 Harris & Tricco 2023, JOSS 8, 5263 (sarracen: ``interpolate_3d_cross``, ``interpolate_3d``).
 The kernel is the M4 cubic spline of :mod:`dustsph.kernel` (support 2h, 3D normalisation 1/(pi h^3)).
 
-Every routine returns ``sum_b w_b K_b(target)`` for per-particle weights ``w_b`` (one or several columns):
+Every routine returns ``sum_b w_b K_b(target)`` for per-particle weights ``w_b`` (one or more columns):
 
 - ``w_b = m_b`` gives a density (rho, or Sigma for column maps);
 - ``w_b = m_b A_b / rho_b`` gives the standard SPH interpolant of a field A;
-- ``w_b = m_b A_b``, divided by the density sum, gives a mass-weighted (normalised) mean of A, which reproduces
-  a constant field exactly; :mod:`dustsph.analysis.reduce` uses it for velocities.
+- ``w_b = m_b A_b``, divided by the density sum, gives a mass-weighted (normalised) mean of A, which
+  reproduces a constant field exactly; :mod:`dustsph.analysis.reduce` uses it for velocities.
 
 Kernels K:
 
 - points / slices: K = W(|r - r_b|, h_b) evaluated at the target point;
 - column maps: K = (1 / (pi h^2)) F0(q), F0(q) = int w(sqrt(q^2 + t^2)) dt, the line-of-sight integral of W
   (tabulated once to ~1e-9, interpolated linearly);
-- azimuthal averages at (R, z): K = (1/2pi) int_0^2pi W(|r(R, phi, z) - r_b|, h_b) dphi, computed exactly for
-  every particle by Gauss-Legendre quadrature in phi over the part of the ring inside the kernel support, split
-  where q = 1 so each piece is smooth (exact to ~1e-8, independent of where the particles sit in phi);
-- azimuthal column averages at R: the same ring average of the column kernel (surface densities), together with
+- azimuthal averages at (R, z): K = (1/2pi) int_0^2pi W(|r(R, phi, z) - r_b|, h_b) dphi, computed exactly
+  for every particle by Gauss-Legendre quadrature in phi over the part of the ring inside the kernel
+  support, split where q = 1 so each piece is smooth (exact to ~1e-8, independent of where the particles
+  sit in phi);
+- azimuthal column averages at R: the same ring average of the column kernel (surface densities), with
   its z^2 moment, int z^2 W dz = (z_b^2 F0(q) + h_b^2 F2(q)) / (pi h_b^2), F2(q) = int t^2 w dt.
 
-Parallelism is gather form only: the targets are grouped in rows, a serial pass lists for every row the particles
-whose support reaches it (in particle order), and ``prange`` runs over rows, each output element being summed by
-one thread in a fixed order. Results are therefore identical for any number of threads.
+Parallelism is gather form only: the targets are grouped in rows, a serial pass lists for every row the
+particles whose support reaches it (in particle order), and ``prange`` runs over rows, each output element
+being summed by one thread in a fixed order. Results are therefore identical for any number of threads.
 
-Grid values are point samples of the interpolated field: where the grid spacing is coarser than h they are still
-correct values at the grid points, but integrals over the grid (masses) need a spacing of about h/2 or finer.
+Grid values are point samples of the interpolated field: where the grid spacing is coarser than h they are
+still correct values at the grid points, but integrals over the grid (masses) need a spacing of about h/2
+or finer.
 """
+
 from __future__ import annotations
 
 import math
@@ -40,14 +43,14 @@ from numba import prange
 from ..kernel import kernel_w, w_shape
 
 __all__ = [
+    "INTERPOLATORS",
     "azimuthal_average",
     "azimuthal_column",
-    "slice_map",
-    "column_map",
-    "interpolate_points",
     "column_kernel",
-    "INTERPOLATORS",
+    "column_map",
     "get_interpolator",
+    "interpolate_points",
+    "slice_map",
 ]
 
 # ------------------------------------------------------------------------------------------------------------
@@ -75,7 +78,9 @@ def _build_column_tables(n: int = _NTAB):
     f2 = np.zeros(n)
     for i, qi in enumerate(q):
         tmax = math.sqrt(max(4.0 - qi * qi, 0.0))
-        pieces = [(0.0, math.sqrt(1.0 - qi * qi)), (math.sqrt(1.0 - qi * qi), tmax)] if qi < 1.0 else [(0.0, tmax)]
+        pieces = (
+            [(0.0, math.sqrt(1.0 - qi * qi)), (math.sqrt(1.0 - qi * qi), tmax)] if qi < 1.0 else [(0.0, tmax)]
+        )
         for a, b in pieces:
             if b <= a:
                 continue
@@ -141,65 +146,71 @@ def _row_candidates(rows, coord, reach):
 
 
 @nb.njit(cache=True, inline="always")
-def _gl_piece(base, rr, hb, p0, p1, xq, wq):
-    """int_{p0}^{p1} w(sqrt(base - 2 rr cos phi) / h) dphi by Gauss-Legendre."""
+def _gl_piece(s2, rr4, hb, p0, p1, xq, wq):
+    """int_{p0}^{p1} w(d(phi) / h) dphi by Gauss-Legendre, d^2 = s2 + 4 R R_b sin^2(phi / 2) (no
+    cancellation)."""
     s = 0.0
     dp = p1 - p0
     for k in range(len(xq)):
-        phi = p0 + dp * xq[k]
-        d2 = base - 2.0 * rr * math.cos(phi)
-        if d2 < 0.0:
-            d2 = 0.0
-        s += wq[k] * w_shape(math.sqrt(d2) / hb)
+        sh = math.sin(0.5 * (p0 + dp * xq[k]))
+        s += wq[k] * w_shape(math.sqrt(s2 + rr4 * sh * sh) / hb)
     return s * dp
+
+
+@nb.njit(cache=True, inline="always")
+def _half_angle(num, rr4):
+    """phi with 4 R R_b sin^2(phi/2) = num (pi if num >= 4 R R_b)."""
+    a = num / rr4
+    if a >= 1.0:
+        return math.pi
+    return 2.0 * math.asin(math.sqrt(a))
 
 
 @nb.njit(cache=True)
 def _ring_w(R, z, Rb, zb, hb, xq, wq):
     """(1/2pi) int_0^2pi W(|r(R,phi,z) - r_b|, h_b) dphi, exact up to the quadrature (split at q = 1)."""
     dz = z - zb
+    dR = R - Rb
     h2 = hb * hb
-    base = R * R + Rb * Rb + dz * dz
-    rr = R * Rb
-    if rr <= 1e-14 * base:  # target or particle on the axis: the distance does not depend on phi
-        return kernel_w(math.sqrt(base), hb)
-    c2 = (base - 4.0 * h2) / (2.0 * rr)
-    if c2 >= 1.0:
+    s2 = dR * dR + dz * dz  # squared distance at phi = 0 (the closest point of the ring)
+    if s2 >= 4.0 * h2:
         return 0.0
-    pmax = math.pi if c2 <= -1.0 else math.acos(c2)
-    c1 = (base - h2) / (2.0 * rr)
-    if c1 >= 1.0 or c1 <= -1.0:  # q > 1 (or q < 1) on the whole arc: one smooth piece
-        s = _gl_piece(base, rr, hb, 0.0, pmax, xq, wq)
+    rr4 = 4.0 * R * Rb
+    if rr4 <= 1e-14 * (s2 + h2):  # target or particle on the axis: the distance does not depend on phi
+        return kernel_w(math.sqrt(s2), hb)
+    pmax = _half_angle(4.0 * h2 - s2, rr4)
+    if s2 >= h2:  # q > 1 on the whole arc: one smooth piece
+        s = _gl_piece(s2, rr4, hb, 0.0, pmax, xq, wq)
     else:
-        p1 = math.acos(c1)
-        s = _gl_piece(base, rr, hb, 0.0, p1, xq, wq) + _gl_piece(base, rr, hb, p1, pmax, xq, wq)
+        p1 = _half_angle(h2 - s2, rr4)
+        if p1 >= pmax:
+            s = _gl_piece(s2, rr4, hb, 0.0, pmax, xq, wq)
+        else:
+            s = _gl_piece(s2, rr4, hb, 0.0, p1, xq, wq) + _gl_piece(s2, rr4, hb, p1, pmax, xq, wq)
     return s / (math.pi * math.pi * h2 * hb)  # (1/pi) * s * 1/(pi h^3)
 
 
 @nb.njit(cache=True)
 def _ring_col(R, Rb, hb, xq, wq, f0tab, f2tab, dq):
     """Ring averages (1/2pi) int dphi of F0(q) and F2(q) (q in the plane); returns (avg F0, avg F2)."""
-    base = R * R + Rb * Rb
-    rr = R * Rb
+    dR = R - Rb
+    s2 = dR * dR
     h2 = hb * hb
-    if rr <= 1e-14 * (base + h2):
-        q = math.sqrt(base) / hb
-        return _tab(f0tab, q, dq), _tab(f2tab, q, dq)
-    c2 = (base - 4.0 * h2) / (2.0 * rr)
-    if c2 >= 1.0:
+    if s2 >= 4.0 * h2:
         return 0.0, 0.0
-    pmax = math.pi if c2 <= -1.0 else math.acos(c2)
+    rr4 = 4.0 * R * Rb
+    if rr4 <= 1e-14 * (s2 + h2):
+        q = math.sqrt(s2) / hb
+        return _tab(f0tab, q, dq), _tab(f2tab, q, dq)
+    pmax = _half_angle(4.0 * h2 - s2, rr4)
     s0 = 0.0
-    s2 = 0.0
+    sz = 0.0
     for k in range(len(xq)):
-        phi = pmax * xq[k]
-        d2 = base - 2.0 * rr * math.cos(phi)
-        if d2 < 0.0:
-            d2 = 0.0
-        q = math.sqrt(d2) / hb
+        sh = math.sin(0.5 * pmax * xq[k])
+        q = math.sqrt(s2 + rr4 * sh * sh) / hb
         s0 += wq[k] * _tab(f0tab, q, dq)
-        s2 += wq[k] * _tab(f2tab, q, dq)
-    return s0 * pmax / math.pi, s2 * pmax / math.pi
+        sz += wq[k] * _tab(f2tab, q, dq)
+    return s0 * pmax / math.pi, sz * pmax / math.pi
 
 
 @nb.njit(parallel=True, cache=True)
@@ -443,9 +454,18 @@ def interpolate_points(pos, h, weights, points):
     else:
         order = np.ascontiguousarray(np.argsort(pos[:, 0], kind="stable"))
         xs = np.ascontiguousarray(pos[order, 0])
-        out = _points(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
-                      np.ascontiguousarray(pts[:, 2]), xs, order, np.ascontiguousarray(pos[:, 1]),
-                      np.ascontiguousarray(pos[:, 2]), h, float(h.max()), w)
+        out = _points(
+            np.ascontiguousarray(pts[:, 0]),
+            np.ascontiguousarray(pts[:, 1]),
+            np.ascontiguousarray(pts[:, 2]),
+            xs,
+            order,
+            np.ascontiguousarray(pos[:, 1]),
+            np.ascontiguousarray(pos[:, 2]),
+            h,
+            float(h.max()),
+            w,
+        )
     return out[:, 0] if squeeze else out
 
 

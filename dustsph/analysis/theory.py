@@ -12,22 +12,24 @@ References
   eta_TL = 2 eta_NSH. We use TL02's eta throughout (PHYSICS.md section 7).
 
 For the dustsph disc (Sigma ∝ R^-p_sigma, c_s ∝ R^-q_cs, PHYSICS.md section 1) the TL02 exponents are
-p_TL = -(p_sigma + 3/2 - q_cs) and q_TL = -2 q_cs (:func:`tl_exponents`): p_TL = -2.625, q_TL = -0.75 by default.
+p_TL = -(p_sigma + 3/2 - q_cs) and q_TL = -2 q_cs (:func:`tl_exponents`): by default p_TL = -2.625 and
+q_TL = -0.75.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 __all__ = [
+    "drift_velocity_takeuchi_lin",
+    "eta_takeuchi_lin",
+    "garaud_vz",
+    "gas_rotation_velocity",
     "keplerian_omega",
     "keplerian_velocity",
-    "stopping_time_epstein",
     "mu_parameter",
-    "garaud_vz",
+    "stopping_time_epstein",
     "tl_exponents",
-    "eta_takeuchi_lin",
-    "drift_velocity_takeuchi_lin",
-    "gas_rotation_velocity",
 ]
 
 
@@ -98,7 +100,7 @@ def drift_velocity_takeuchi_lin(stokes, eta, v_k, v_r_gas=0.0):
 
 def gas_rotation_velocity(v_k, h_over_r, p_tl: float, q_tl: float, z_over_h=0.0):
     """Pressure-supported gas rotation v_phi,g = v_K sqrt(1 + (h/r)^2 (p + q + (q/2) z^2/h^2)) (TL02 eq. 7,
-    squared form; v_K the midplane Keplerian speed). Radial hydrostatic balance of a vertically isothermal disc."""
+    squared form; v_K the midplane Keplerian speed): radial hydrostatic balance of an isothermal column."""
     h_over_r = np.asarray(h_over_r, dtype=np.float64)
     zeta2 = np.asarray(z_over_h, dtype=np.float64) ** 2
     return np.asarray(v_k) * np.sqrt(1.0 + h_over_r**2 * (p_tl + q_tl + 0.5 * q_tl * zeta2))

@@ -3,9 +3,9 @@
 Every function takes the reductions of a study (a list or dict of :class:`xarray.Dataset`, one run per grain
 size, as read by :func:`dustsph.analysis.reduce.read_netcdf`; several reductions of one run are joined along
 time) and an output path stem, writes ``stem.png`` and ``stem.pdf``, and returns the Figure (the caller may
-``fig.clear()`` it). Nothing here reads a snapshot. A grain size a figure wants but the study lacks is left out
-and named in a red note at the bottom, never faked; the grey note below it gives the disc parameters (H/R at
-R0, eos, N_gas) the figure depends on.
+``fig.clear()`` it). Nothing here reads a snapshot. A grain size a figure wants but the study lacks is left
+out and named in a red note at the bottom, never faked; the grey note below it gives the disc parameters (H/R
+at R0, eos, N_gas) the figure depends on.
 
 ===================  =========================================================================================
 ``fig1_faceon``      face-on midplane dust density, one panel per size, shared log colour scale (g cm-3)
@@ -17,6 +17,7 @@ R0, eos, N_gas) the figure depends on.
 ``fig7_radial_drift`` dust v_R against grain size at several radii, with the Takeuchi & Lin (2002) curve
 ===================  =========================================================================================
 """
+
 from __future__ import annotations
 
 import math
@@ -25,16 +26,25 @@ from pathlib import Path
 import matplotlib as mpl
 import numpy as np
 import xarray as xr
-from matplotlib.colors import LogNorm, Normalize
+from matplotlib.colors import BoundaryNorm, LogNorm, Normalize
 from matplotlib.lines import Line2D
 
 from .. import units
 from ..analysis.reduce import combine_by_grain_size
-from .style import (DENSITY_CMAP, VELOCITY_CMAP, add_notes, figure_style, new_figure, pretty_size,
-                    save_figure)
+from .style import DENSITY_CMAP, VELOCITY_CMAP, add_notes, figure_style, new_figure, pretty_size, save_figure
 
-__all__ = ["fig1_faceon", "fig2_edgeon", "fig3_mu_contours", "fig4_dust_to_gas", "fig5_vertical_profiles",
-           "fig6_vz_contours", "fig7_radial_drift", "FIGURES", "draw_figures", "LOWRES_SIZES"]
+__all__ = [
+    "FIGURES",
+    "LOWRES_SIZES",
+    "draw_figures",
+    "fig1_faceon",
+    "fig2_edgeon",
+    "fig3_mu_contours",
+    "fig4_dust_to_gas",
+    "fig5_vertical_profiles",
+    "fig6_vz_contours",
+    "fig7_radial_drift",
+]
 
 LOWRES_SIZES = ("1um", "10um", "100um", "1mm", "1cm", "10cm", "1m", "10m")  # BF05 low-resolution study
 FIG3_LEVELS = {"100um": 1.0, "1mm": 1.0, "1cm": 1.0, "10cm": 0.5}  # BF05 Fig. 3
@@ -84,8 +94,10 @@ def _params_note(study) -> str:
         return ""
     ds = next(iter(study.values()))
     a = ds.attrs
-    txt = f"H/R = {float(a.get('H_over_R', float('nan'))):.3g} at R0 = {float(a.get('R0_au', 100.0)):g} au, " \
-          f"eos {a.get('eos', '?')}, N_gas = {int(ds['n_gas'].values[-1])}"
+    txt = (
+        f"H/R = {float(a.get('H_over_R', float('nan'))):.3g} at R0 = {float(a.get('R0_au', 100.0)):g} au, "
+        f"eos {a.get('eos', '?')}, N_gas = {int(ds['n_gas'].values[-1])}"
+    )
     fb = a.get("disc_parameter_fallbacks", "none")
     if fb and fb != "none":
         txt += f" (fallbacks: {fb})"
@@ -114,12 +126,21 @@ def _density_cmap():
 
 def _grid_shape(n, ncols):
     ncols = max(1, min(ncols, n))
-    return int(math.ceil(n / ncols)), ncols
+    return math.ceil(n / ncols), ncols
 
 
 def _empty_panel(ax, text):
-    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, color="#B22222", fontsize=8,
-            wrap=True)
+    ax.text(
+        0.5,
+        0.5,
+        text,
+        ha="center",
+        va="center",
+        transform=ax.transAxes,
+        color="#B22222",
+        fontsize=8,
+        wrap=True,
+    )
 
 
 def _finish(fig, study, missing, out, title=None):
@@ -128,6 +149,26 @@ def _finish(fig, study, missing, out, title=None):
     add_notes(fig, _params_note(study), _missing_note(missing))
     save_figure(fig, out)
     return fig
+
+
+def _symlog_levels(values, decades=3.0):
+    """Symmetric contour levels -hi..-lo, lo..hi in 1-2-5 steps for |v| spanning decades (log-R maps mix Omega
+    values orders of magnitude apart); lo..hi from the 5th to the 99th percentile of |values| (> 0)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    if v.size == 0:
+        return np.linspace(-1.0, 1.0, 9)
+    hi = float(np.percentile(v, 99))
+    lo = max(float(np.percentile(v, 5)), hi * 10.0 ** (-decades))
+    steps = [
+        m * 10.0**k
+        for k in range(int(np.floor(np.log10(lo))) - 1, int(np.ceil(np.log10(hi))) + 1)
+        for m in (1.0, 2.0, 5.0)
+    ]
+    pos = [x for x in steps if lo <= x <= hi]
+    if len(pos) < 2:
+        return np.linspace(-hi, hi, 9)
+    return np.array([-x for x in reversed(pos)] + pos)
 
 
 def _zlim_where(z, mask, floor):
@@ -146,22 +187,29 @@ def fig1_faceon(datasets, out, sizes=None, ncols: int = 4):
     study = _study(datasets)
     present, missing = _pick(study, sizes or LOWRES_SIZES, add_extra=sizes is None)
     nrows, ncols = _grid_shape(max(len(present), 1), ncols)
-    fig = new_figure(2.2 * ncols + 1.0, 2.2 * nrows + 0.7)
+    fig = new_figure(max(2.2 * ncols + 1.0, 5.6), 2.2 * nrows + 0.7, compressed=True)
     with figure_style():
         axes = fig.subplots(nrows, ncols, squeeze=False)
         ends = [study[k].isel(time=-1) for k in present]
         norm = _density_norm([e["rho_dust_faceon"].values for e in ends])
         cmap = _density_cmap()
         mappable = None
-        for ax, label, e in zip(axes.flat, present, ends):
+        for ax, label, e in zip(axes.flat, present, ends, strict=False):
             x, y = e["x"].values, e["y"].values
-            mappable = ax.pcolormesh(x, y, np.ma.masked_invalid(e["rho_dust_faceon"].values.T), norm=norm,
-                                     cmap=cmap, shading="nearest", rasterized=True)
+            mappable = ax.pcolormesh(
+                x,
+                y,
+                np.ma.masked_invalid(e["rho_dust_faceon"].values.T),
+                norm=norm,
+                cmap=cmap,
+                shading="nearest",
+                rasterized=True,
+            )
             ax.set_aspect("equal")
             ax.set_title(f"{pretty_size(label)}, {_tsi(e):.0f} yr after injection")
             ax.set_xlabel("x [au]")
             ax.set_ylabel("y [au]")
-        for ax in list(axes.flat)[len(present):]:
+        for ax in list(axes.flat)[len(present) :]:
             ax.set_axis_off()
         if not present:
             axes.flat[0].set_axis_on()
@@ -174,32 +222,46 @@ def fig1_faceon(datasets, out, sizes=None, ncols: int = 4):
 
 
 def fig2_edgeon(datasets, out, sizes=None, ncols: int = 2):
-    """BF05 Fig. 2: edge-on (y = 0 slice) dust density at the end of each run, one panel per grain size, shared
-    log colour scale; the cyan line is the rho_gas = 1.9e-22 g cm-3 contour of the same slice."""
+    """BF05 Fig. 2: edge-on (y = 0 slice) dust density at the end of each run, one panel per grain size,
+    shared log colour scale; the cyan line is the rho_gas = 1.9e-22 g cm-3 contour of the same slice."""
     study = _study(datasets)
     present, missing = _pick(study, sizes or LOWRES_SIZES, add_extra=sizes is None)
     nrows, ncols = _grid_shape(max(len(present), 1), ncols)
-    fig = new_figure(3.4 * ncols + 1.0, 1.55 * nrows + 0.8)
+    fig = new_figure(max(3.4 * ncols + 1.0, 5.6), 1.55 * nrows + 0.8)
     with figure_style():
         axes = fig.subplots(nrows, ncols, squeeze=False)
         ends = [study[k].isel(time=-1) for k in present]
         norm = _density_norm([e["rho_dust_edgeon"].values for e in ends])
         cmap = _density_cmap()
         mappable = None
-        for ax, label, e in zip(axes.flat, present, ends):
-            x, z = e["x"].values, e["z"].values
-            mappable = ax.pcolormesh(x, z, np.ma.masked_invalid(e["rho_dust_edgeon"].values.T), norm=norm,
-                                     cmap=cmap, shading="nearest", rasterized=True)
+        for ax, label, e in zip(axes.flat, present, ends, strict=False):
+            x, z = e["x"].values, e["z_edge"].values
+            mappable = ax.pcolormesh(
+                x,
+                z,
+                np.ma.masked_invalid(e["rho_dust_edgeon"].values.T),
+                norm=norm,
+                cmap=cmap,
+                shading="nearest",
+                rasterized=True,
+            )
             gas = e["rho_gas_edgeon"].values.T
             if np.nanmax(gas) > GAS_CONTOUR_GCC:
                 ax.contour(x, z, gas, levels=[GAS_CONTOUR_GCC], colors="cyan", linewidths=0.8)
             else:
-                ax.text(0.02, 0.92, "rho_gas < 1.9e-22 everywhere", transform=ax.transAxes, color="cyan",
-                        fontsize=6.5, va="top")
+                ax.text(
+                    0.02,
+                    0.92,
+                    "rho_gas < 1.9e-22 everywhere",
+                    transform=ax.transAxes,
+                    color="cyan",
+                    fontsize=6.5,
+                    va="top",
+                )
             ax.set_title(f"{pretty_size(label)}, {_tsi(e):.0f} yr after injection")
             ax.set_xlabel("x [au]")
             ax.set_ylabel("z [au]")
-        for ax in list(axes.flat)[len(present):]:
+        for ax in list(axes.flat)[len(present) :]:
             ax.set_axis_off()
         if not present:
             axes.flat[0].set_axis_on()
@@ -209,9 +271,14 @@ def fig2_edgeon(datasets, out, sizes=None, ncols: int = 2):
         if mappable is not None:
             fig.colorbar(mappable, ax=axes, label=RHO_LABEL, shrink=0.9, extend="min")
         if present:
-            axes.flat[0].legend(handles=[Line2D([], [], color="cyan", lw=0.8,
-                                                label=r"$\rho_{\rm gas}$ = 1.9e-22 g cm$^{-3}$")],
-                                loc="lower left", fontsize=6.5, framealpha=0.6)
+            axes.flat[0].legend(
+                handles=[
+                    Line2D([], [], color="cyan", lw=0.8, label=r"$\rho_{\rm gas}$ = 1.9e-22 g cm$^{-3}$")
+                ],
+                loc="lower left",
+                fontsize=6.5,
+                framealpha=0.6,
+            )
     return _finish(fig, study, missing, out, "Edge-on dust density (slice y = 0), end of each run")
 
 
@@ -220,7 +287,8 @@ def fig2_edgeon(datasets, out, sizes=None, ncols: int = 2):
 # ------------------------------------------------------------------------------------------------------------
 def fig3_mu_contours(datasets, out, levels=None):
     """BF05 Fig. 3: contours mu = 1 (mu = 0.5 for 10 cm) in the (R, z) plane at the end of each run, over the
-    azimuthally averaged gas density (grey). Inside a contour drag dominates (orbital time > stopping time)."""
+    azimuthally averaged gas density (grey). Inside a contour drag dominates (orbital time > stopping
+    time)."""
     levels = {_canon(k): float(v) for k, v in (levels or FIG3_LEVELS).items()}
     study = _study(datasets)
     present, missing = _pick(study, list(levels))
@@ -235,9 +303,15 @@ def fig3_mu_contours(datasets, out, levels=None):
             ref = study[present[0]].isel(time=-1)
             R, z = ref["R"].values, ref["z"].values
             gas = np.ma.masked_invalid(ref["rho_gas"].values.T)
-            m = ax.pcolormesh(R, z, gas, norm=_density_norm([ref["rho_gas"].values], decades=8),
-                              cmap=mpl.colormaps["Greys"].with_extremes(bad="white", under="white"),
-                              shading="nearest", rasterized=True)
+            m = ax.pcolormesh(
+                R,
+                z,
+                gas,
+                norm=_density_norm([ref["rho_gas"].values], decades=8),
+                cmap=mpl.colormaps["Greys"].with_extremes(bad="white", under="white"),
+                shading="nearest",
+                rasterized=True,
+            )
             fig.colorbar(m, ax=ax, label=RHO_GAS_LABEL + f" ({pretty_size(present[0])} run)", extend="min")
             zfloor = 4.0 * float(np.min(np.abs(np.diff(z))))
         for i, label in enumerate(present):
@@ -249,8 +323,14 @@ def fig3_mu_contours(datasets, out, levels=None):
             masks.append(inside)
             txt = f"{pretty_size(label)}: μ = {lev:g} ({_tsi(e):.0f} yr after injection)"
             if np.any(inside) and not np.all(inside[np.isfinite(mu)]):
-                ax.contour(e["R"].values, e["z"].values, np.nan_to_num(mu.T, nan=0.0), levels=[lev], colors=[c],
-                           linewidths=1.4)
+                ax.contour(
+                    e["R"].values,
+                    e["z"].values,
+                    np.nan_to_num(mu.T, nan=0.0),
+                    levels=[lev],
+                    colors=[c],
+                    linewidths=1.4,
+                )
             elif np.any(inside):
                 txt += ", everywhere"
             else:
@@ -266,7 +346,9 @@ def fig3_mu_contours(datasets, out, levels=None):
             _empty_panel(ax, "none of 100 μm, 1 mm, 1 cm, 10 cm is in the study")
         ax.set_xlabel("R [au]")
         ax.set_ylabel("z [au]")
-    return _finish(fig, study, missing, out, r"Strong-drag regions: contours of $\mu = 1/(\Omega t_s)$, end of each run")
+    return _finish(
+        fig, study, missing, out, r"Strong-drag regions: contours of $\mu = 1/(\Omega t_s)$, end of each run"
+    )
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -295,8 +377,17 @@ def fig4_dust_to_gas(datasets, out, sizes=None):
             mg, md = float(first["mass_gas"].values), float(first["mass_dust"].values)
             if mg > 0 and md > 0:
                 ratio0.append(md / mg)
-        allv = np.concatenate([study[k].isel(time=-1)[v].values.ravel() for k in present
-                               for v in ("epsilon_mid", "sigma_ratio")]) if present else np.array([])
+        allv = (
+            np.concatenate(
+                [
+                    study[k].isel(time=-1)[v].values.ravel()
+                    for k in present
+                    for v in ("epsilon_mid", "sigma_ratio")
+                ]
+            )
+            if present
+            else np.array([])
+        )
         allv = allv[np.isfinite(allv) & (allv > 0)]
         for ax in (ax1, ax2):
             ax.set_xscale("log")
@@ -305,8 +396,13 @@ def fig4_dust_to_gas(datasets, out, sizes=None):
                 ax.set_ylim(max(float(allv.min()), 1e-4 * float(allv.max())) / 1.5, 1.5 * float(allv.max()))
             ax.set_xlabel("R [au]")
             if ratio0:
-                ax.axhline(float(np.median(ratio0)), color="0.4", ls="--", lw=0.9,
-                           label="initial mass ratio" if ax is ax1 else None)
+                ax.axhline(
+                    float(np.median(ratio0)),
+                    color="0.4",
+                    ls="--",
+                    lw=0.9,
+                    label="initial mass ratio" if ax is ax1 else None,
+                )
         ax1.set_ylabel(r"$\rho_{\rm dust} / \rho_{\rm gas}$ at z = 0")
         ax2.set_ylabel(r"$\Sigma_{\rm dust} / \Sigma_{\rm gas}$")
         ax2.yaxis.set_tick_params(labelleft=True)
@@ -336,12 +432,16 @@ def fig5_vertical_profiles(datasets, out, size: str = FIG5_SIZE):
             ds = study[present[0]]
             tsi = ds["time_since_injection_yr"].values
             cmap = mpl.colormaps["Blues"]
-            tnorm = Normalize(float(tsi.min()), float(tsi.max()) if tsi.max() > tsi.min() else float(tsi.min()) + 1)
+            tnorm = Normalize(
+                float(tsi.min()), float(tsi.max()) if tsi.max() > tsi.min() else float(tsi.min()) + 1
+            )
             z = ds["z_vprof"].values
             for k in range(ds.sizes["time"]):
                 frac = 0.25 + 0.75 * (k / max(ds.sizes["time"] - 1, 1))
                 ax.plot(z, ds["rho_dust_vprof"].isel(time=k).values, color=cmap(frac), lw=1.1)
-            sm = mpl.cm.ScalarMappable(norm=tnorm, cmap=mpl.colors.ListedColormap(cmap(np.linspace(0.25, 1, 256))))
+            sm = mpl.cm.ScalarMappable(
+                norm=tnorm, cmap=mpl.colors.ListedColormap(cmap(np.linspace(0.25, 1, 256)))
+            )
             fig.colorbar(sm, ax=ax, label="time since dust injection [yr]")
             title += f" at R = {float(ds.attrs.get('profile_radius_au', FIG5_RADIUS_AU)):g} au"
             ax.set_xlim(z.min(), z.max())
@@ -357,15 +457,16 @@ def fig5_vertical_profiles(datasets, out, size: str = FIG5_SIZE):
 # ------------------------------------------------------------------------------------------------------------
 def fig6_vz_contours(datasets, out, sizes=FIG6_SIZES, time_since_injection_yr: float = FIG6_TIME_YR):
     """BF05 Fig. 6: dust v_z in the (R, z) plane at the output closest to 400 yr after injection, simulation
-    (left) beside the Garaud et al. (2004) strong-drag value -z/mu (right), one row per grain size (1 mm, 100 um).
-    Shared symmetric colour levels per row (m s-1); dashed black: mu = 1; blank: no dust."""
+    (left) beside the Garaud et al. (2004) strong-drag value -z/mu (right), one row per grain size (1 mm,
+    100 um). Shared symmetric levels per row (m s-1, 1-2-5 steps over decades, because a log-R map mixes
+    Omega values orders of magnitude apart); dashed black: mu = 1; blank: no dust."""
     study = _study(datasets)
     present, missing = _pick(study, sizes)
     nrows = max(len(present), 1)
     fig = new_figure(7.6, 2.5 * nrows + 0.7)
     with figure_style():
         axes = fig.subplots(nrows, 2, squeeze=False, sharex=True, sharey="row")
-        for row, label in zip(axes, present):
+        for row, label in zip(axes, present, strict=False):
             ds = study[label]
             k = int(np.argmin(np.abs(ds["time_since_injection_yr"].values - time_since_injection_yr)))
             e = ds.isel(time=k)
@@ -374,19 +475,27 @@ def fig6_vz_contours(datasets, out, sizes=FIG6_SIZES, time_since_injection_yr: f
             rho = e["rho_dust"].values
             has = np.isfinite(sim) & (rho > 0)
             theo = np.where(has, e["vz_garaud"].values / 100.0, np.nan)
-            vals = np.abs(sim[has])
-            vmax = float(np.percentile(vals, 98)) if vals.size else 1.0
-            vmax = vmax if vmax > 0 else 1.0
-            lev = np.linspace(-vmax, vmax, 17)
             mu = np.nan_to_num(e["mu"].values, nan=0.0)
-            zl = _zlim_where(z, has & (rho >= 1e-3 * (rho[has].max() if has.any() else 1.0)),
-                             4.0 * float(np.min(np.abs(np.diff(z)))))
+            lev = _symlog_levels(np.concatenate([np.abs(sim[has]), np.abs(theo[has & (mu >= 1.0)])]))
+            norm = BoundaryNorm(lev, 256, extend="both")
+            colmax = np.max(np.where(has, rho, 0.0), axis=1, keepdims=True)
+            zl = _zlim_where(z, has & (rho >= 1e-2 * colmax), 4.0 * float(np.min(np.abs(np.diff(z)))))
             cf = None
-            for ax, field, name in ((row[0], sim, "simulation"), (row[1], theo, r"$-z/\mu$ (Garaud et al. 2004)")):
+            for ax, field, name in (
+                (row[0], sim, "simulation"),
+                (row[1], theo, r"$-z/\mu$ (Garaud et al. 2004)"),
+            ):
                 ok = np.isfinite(field)
                 if ok.any():
-                    cf = ax.contourf(R, z, np.ma.masked_invalid(field.T), levels=lev, cmap=VELOCITY_CMAP,
-                                     extend="both")
+                    cf = ax.contourf(
+                        R,
+                        z,
+                        np.ma.masked_invalid(field.T),
+                        levels=lev,
+                        cmap=VELOCITY_CMAP,
+                        norm=norm,
+                        extend="both",
+                    )
                 if (mu >= 1).any() and (mu < 1).any():
                     ax.contour(R, z, mu.T, levels=[1.0], colors="k", linewidths=0.7, linestyles="--")
                 ax.set_xscale("log")
@@ -395,14 +504,21 @@ def fig6_vz_contours(datasets, out, sizes=FIG6_SIZES, time_since_injection_yr: f
                 ax.set_xlabel("R [au]")
                 ax.set_ylabel("z [au]")
             if cf is not None:
-                fig.colorbar(cf, ax=list(row), label=r"$v_z$ [m s$^{-1}$]", shrink=0.95)
+                cb = fig.colorbar(cf, ax=list(row), label=r"$v_z$ [m s$^{-1}$]", shrink=0.95)
+                cb.set_ticks(lev[:: max(1, len(lev) // 9)])
+                cb.ax.tick_params(labelsize=6.5)
         if not present:
             for ax in axes.flat:
                 ax.set_xlabel("R [au]")
                 ax.set_ylabel("z [au]")
             _empty_panel(axes.flat[0], "neither 1 mm nor 100 μm is in the study")
-    return _finish(fig, study, missing, out,
-                   f"Vertical dust velocity about {time_since_injection_yr:g} yr after injection")
+    return _finish(
+        fig,
+        study,
+        missing,
+        out,
+        f"Vertical dust velocity about {time_since_injection_yr:g} yr after injection",
+    )
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -411,7 +527,7 @@ def fig6_vz_contours(datasets, out, sizes=FIG6_SIZES, time_since_injection_yr: f
 def fig7_radial_drift(datasets, out, radii_au=FIG7_RADII_AU, sizes=None):
     """Beyond BF05: column mass-weighted mean dust v_R at the end of each run against grain size, at several
     radii (points), with the Takeuchi & Lin (2002) drift velocity (lines) computed from the reductions' gas
-    (midplane Stokes number per unit size, eta_TL, v_K and the measured mean gas v_R; median over the runs)."""
+    (midplane Stokes number per unit size, eta_TL, v_K, the measured mean gas v_R; median over the runs)."""
     study = _study(datasets)
     present, missing = _pick(study, sizes or LOWRES_SIZES, add_extra=sizes is None)
     fig = new_figure(5.8, 3.8)
@@ -429,7 +545,7 @@ def fig7_radial_drift(datasets, out, radii_au=FIG7_RADII_AU, sizes=None):
                 c = colors[i % len(colors)]
                 st_per_cm, vrg = [], []
                 pts_s, pts_v = [], []
-                for k, e in ends.items():
+                for e in ends.values():
                     st = float(np.interp(r, e["R"].values, np.nan_to_num(e["stokes_mid"].values, nan=np.inf)))
                     if np.isfinite(st) and st > 0:
                         st_per_cm.append(st / float(e.attrs["grain_size_cm"]))
@@ -449,8 +565,10 @@ def fig7_radial_drift(datasets, out, radii_au=FIG7_RADII_AU, sizes=None):
                 ax.plot(pts_s, pts_v, "o", color=c, ms=4.5, label=f"R = {r:g} au")
             ax.axhline(0.0, color="0.6", lw=0.6)
             handles, _ = ax.get_legend_handles_labels()
-            handles += [Line2D([], [], color="k", lw=1.2, label="Takeuchi & Lin (2002)"),
-                        Line2D([], [], color="k", marker="o", ls="", ms=4.5, label="simulation (end of run)")]
+            handles += [
+                Line2D([], [], color="k", lw=1.2, label="Takeuchi & Lin (2002)"),
+                Line2D([], [], color="k", marker="o", ls="", ms=4.5, label="simulation (end of run)"),
+            ]
             ax.legend(handles=handles, fontsize=7, loc="lower left")
             ax.set_xlim(s_curve.min(), s_curve.max())
         else:
@@ -485,15 +603,17 @@ def parse_figure_list(text) -> list[str]:
         item = item.strip().lower()
         key = names[item] if item in names else item.removeprefix("fig")
         if key not in FIGURES:
-            raise ValueError(f"figure {item!r} unknown; allowed: {', '.join(FIGURES)} or 'all' "
-                             f"({', '.join(n for n, _ in FIGURES.values())})")
+            raise ValueError(
+                f"figure {item!r} unknown; allowed: {', '.join(FIGURES)} or 'all' "
+                f"({', '.join(n for n, _ in FIGURES.values())})"
+            )
         if key not in keys:
             keys.append(key)
     return keys
 
 
 def draw_figures(datasets, outdir, figures="all") -> list[Path]:
-    """Draw the chosen figures (keys of :data:`FIGURES`, or 'all') into ``outdir``; returns the files written."""
+    """Draw the chosen figures (keys of :data:`FIGURES`, or 'all') into ``outdir``; returns the paths."""
     outdir = Path(outdir)
     keys = parse_figure_list(figures) if isinstance(figures, str) or figures is None else list(figures)
     study = _study(datasets)

@@ -5,6 +5,7 @@ leaves a strip at the bottom for notes; ``save_figure`` writes PNG (for the repo
 atomically (temporary file, then rename). No global backend is switched: importing this module does not touch
 pyplot or the user's matplotlib state.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -33,8 +34,9 @@ STYLE = {
     "figure.dpi": 100,
     "pdf.fonttype": 42,
     "mathtext.default": "regular",
-    "axes.prop_cycle": mpl.cycler(color=["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9",
-                                         "#F0E442", "#000000"]),
+    "axes.prop_cycle": mpl.cycler(
+        color=["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000"]
+    ),
 }
 DENSITY_CMAP = "inferno"
 VELOCITY_CMAP = "RdBu_r"
@@ -49,10 +51,11 @@ def figure_style():
         yield
 
 
-def new_figure(width_in: float, height_in: float) -> Figure:
-    """A styled Figure on an Agg canvas with constrained layout above a note strip."""
+def new_figure(width_in: float, height_in: float, compressed: bool = False) -> Figure:
+    """A styled Figure on an Agg canvas with constrained layout above a note strip (``compressed`` for grids
+    of fixed-aspect panels such as face-on maps)."""
     with figure_style():
-        fig = Figure(figsize=(width_in, height_in), layout="constrained")
+        fig = Figure(figsize=(width_in, height_in), layout="compressed" if compressed else "constrained")
         FigureCanvasAgg(fig)
         strip = min(NOTE_STRIP_IN / height_in, 0.2)
         fig.get_layout_engine().set(rect=(0.0, strip, 1.0, 1.0 - strip))
@@ -60,7 +63,7 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 
 
 def add_notes(fig: Figure, params: str = "", missing: str = "") -> None:
-    """Notes in the bottom strip: the run parameters (grey, bottom line) and the sizes left out (red, above)."""
+    """Notes in the bottom strip: run parameters (grey, bottom line) and sizes left out (red, above it)."""
     h = fig.get_figheight()
     with figure_style():
         if params:
@@ -97,5 +100,5 @@ def pretty_size(label: str) -> str:
     """'100um' -> '100 μm', '1cm' -> '1 cm'."""
     for unit, shown in (("um", "μm"), ("mm", "mm"), ("cm", "cm"), ("nm", "nm"), ("km", "km"), ("m", "m")):
         if label.endswith(unit):
-            return f"{label[:-len(unit)]} {shown}"
+            return f"{label[: -len(unit)]} {shown}"
     return label

@@ -16,7 +16,7 @@ from . import lattice
 
 PARAMS = {
     "n_x": (64, "particles of each species per wavelength [-]"),
-    "n_yz": (6, "particles across the slab [-]"),
+    "n_yz": (8, "particles across the slab [-] (the M6 support 3h must stay below half the slab width)"),
     "wavelength": (1.0, "wavelength = slab length [code length]"),
     "rho_gas": (1.0, "gas density [code density]"),
     "dust_to_gas": (1.0, "dust-to-gas ratio [-]"),
@@ -24,7 +24,11 @@ PARAMS = {
     "cs": (1.0, "isothermal sound speed [code velocity]"),
     "amplitude": (1e-4, "relative amplitude A of the density and velocity (in c_s) perturbations [-]"),
 }
-PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_pairs": False}
+# M6 with hfact 1.3 (h/dx ~ 1 per species): on the displaced lattice the M4 pressure force is off by 3-30 %
+# depending on h/dx, M6 by < 1 % (tests/test_kernel.py); gas L1 error after one period at 64/lambda, K = 1:
+# M4 hfact 1.2: 42 %, M6 hfact 1.3: 0.2 %.
+PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_pairs": False, "kernel": "M6",
+           "hfact": 1.3, "backreaction": True}
 
 
 def check(p):

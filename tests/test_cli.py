@@ -1,0 +1,193 @@
+"""Command line, snapshots and runs: thread-count independence, atomic writes, resume, bad input."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from dustsph import setups
+from dustsph.io import SnapshotError, list_snapshots, read_snapshot, write_snapshot
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def dustsph(*args, threads=None, check=True):
+    env = dict(os.environ)
+    if threads is not None:
+        env["NUMBA_NUM_THREADS"] = str(threads)
+    r = subprocess.run([sys.executable, "-m", "dustsph.cli", *map(str, args)], capture_output=True, text=True,
+                       env=env, cwd=ROOT)
+    if check and r.returncode != 0:
+        raise AssertionError(f"dustsph {' '.join(map(str, args))} failed ({r.returncode}):\n{r.stderr}")
+    return r
+
+
+def _same_snapshots(a, b):
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        assert fa.attrs["time"] == fb.attrs["time"]
+        for g in ("gas", "dust"):
+            if g not in fa:
+                continue
+            for k in fa[g]:
+                assert np.array_equal(fa[g][k][...], fb[g][k][...]), (g, k)
+
+
+@pytest.fixture(scope="module")
+def mixture_ic(tmp_path_factory):
+    path = tmp_path_factory.mktemp("ic") / "ic.h5"
+    dustsph("setup", "dustybox", "--set", "n_x=6", "--set", "drag_mode=constant-ts", "--set", "drag_ts=0.05",
+            "--set", "zeta=0.5", "--set", "backreaction=true", "--set", "vd0=0.3", "-o", path)
+    return path
+
+
+def test_thread_count_independence(mixture_ic, tmp_path):
+    for n in (1, 2):
+        dustsph("run", mixture_ic, "--tmax", 0.2, "--dt-out", 0.1, "-o", tmp_path / f"t{n}", "--quiet", threads=n)
+    _same_snapshots(tmp_path / "t1" / "snap_00002.h5", tmp_path / "t2" / "snap_00002.h5")
+
+
+def test_disc_thread_count_independence(tmp_path):
+    ic = tmp_path / "disc.h5"
+    dustsph("setup", "disc", "--set", "N_gas=800", "--set", "R_in_au=20", "-o", ic)
+    relaxed = tmp_path / "relaxed.h5"
+    dustsph("relax", ic, "--duration", "0.05orbits", "--dt-out", "0.05orbits", "-o", relaxed, "--quiet")
+    dic = tmp_path / "dust.h5"
+    dustsph("add-dust", relaxed, "--grain-size", "1mm", "-o", dic)
+    for n in (1, 2):
+        dustsph("run", dic, "--duration", "0.02orbits", "--dt-out", "0.02orbits", "-o", tmp_path / f"d{n}",
+                "--quiet", threads=n)
+    _same_snapshots(tmp_path / "d1" / "snap_00001.h5", tmp_path / "d2" / "snap_00001.h5")
+
+
+def test_resume_gives_identical_final_snapshot(mixture_ic, tmp_path):
+    dustsph("run", mixture_ic, "--tmax", 0.3, "--dt-out", 0.1, "-o", tmp_path / "full", "--quiet")
+    dustsph("run", mixture_ic, "--tmax", 0.1, "--dt-out", 0.1, "-o", tmp_path / "part", "--quiet")
+    r = dustsph("run", mixture_ic, "--tmax", 0.3, "--dt-out", 0.1, "-o", tmp_path / "part", "--quiet")
+    assert "resuming" in (tmp_path / "part" / "run.log").read_text()
+    _same_snapshots(tmp_path / "full" / "snap_00003.h5", tmp_path / "part" / "snap_00003.h5")
+    assert r.stdout.strip().endswith("snap_00003.h5")
+
+
+def test_killed_run_resumes(mixture_ic, tmp_path):
+    """SIGKILL in the middle of a run: every snapshot left is readable and the rerun finishes identically."""
+    dustsph("run", mixture_ic, "--tmax", 0.6, "--dt-out", 0.05, "-o", tmp_path / "ref", "--quiet")
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "dustsph.cli", "run", str(mixture_ic), "--tmax", "0.6",
+                             "--dt-out", "0.05", "-o", str(tmp_path / "k"), "--quiet"], cwd=ROOT, env=env)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list_snapshots(tmp_path / "k")) < 4:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    for f in list_snapshots(tmp_path / "k"):
+        read_snapshot(f)
+    dustsph("run", mixture_ic, "--tmax", 0.6, "--dt-out", 0.05, "-o", tmp_path / "k", "--quiet")
+    _same_snapshots(tmp_path / "ref" / "snap_00012.h5", tmp_path / "k" / "snap_00012.h5")
+
+
+def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
+    snap = setups.make("box", ["n_x=6"])
+    target = tmp_path / "snap_00001.h5"
+    write_snapshot(target, snap)
+    before = target.read_bytes()
+    import dustsph.io as io
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt("killed during write")
+
+    monkeypatch.setattr(io.os, "fsync", boom)
+    with pytest.raises(KeyboardInterrupt):
+        write_snapshot(target, snap)
+    assert target.read_bytes() == before  # the old file is untouched
+    assert [p.name for p in tmp_path.iterdir()] == ["snap_00001.h5"]  # no temporary left behind
+    # a truncated file (as a killed non-atomic writer would leave) is rejected, not half-read
+    bad = tmp_path / "trunc.h5"
+    bad.write_bytes(before[: len(before) // 2])
+    with pytest.raises(SnapshotError):
+        read_snapshot(bad)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["setup", "box", "--set", "nx=4"], "unknown parameter 'nx'"),
+    (["setup", "box", "--set", "n_x=abc"], "expected a value of type int"),
+    (["setup", "box", "--set", "rho=-1"], "rho=-1.0 must be > 0"),
+    (["setup", "disc", "--set", "R_in_au=400"], "R_in_au=400.0 must be smaller than R_out_au"),
+    (["add-dust", "IC", "--grain-size", "1parsec"], "unknown unit"),
+])
+def test_bad_input_is_a_clear_one_line_error(tmp_path, args, needle):
+    out = tmp_path / "out.h5"
+    out.write_text("keep me")
+    if "IC" in args:
+        ic = tmp_path / "ic.h5"
+        write_snapshot(ic, setups.make("box", ["n_x=4"]))
+        args = [str(ic) if a == "IC" else a for a in args]
+    r = dustsph(*args, "-o", out, "--force", check=False) if args[0] == "setup" else \
+        dustsph(*args, "-o", out, check=False)
+    assert r.returncode == 2
+    assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert out.read_text() == "keep me"
+
+
+def test_not_a_snapshot_and_negative_values(tmp_path):
+    junk = tmp_path / "junk.h5"
+    junk.write_text("not hdf5")
+    r = dustsph("info", junk, check=False)
+    assert r.returncode == 2 and "not a dustsph snapshot" in r.stderr
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    r = dustsph("run", other, "--tmax", 1, "--dt-out", 1, "-o", tmp_path / "r", check=False)
+    assert r.returncode == 2 and "not a dustsph snapshot" in r.stderr and not (tmp_path / "r").exists()
+    snap = setups.make("box", ["n_x=4"])
+    snap.particles.mass[3] = -1.0
+    neg = tmp_path / "neg.h5"
+    write_snapshot(neg, snap)
+    r = dustsph("run", neg, "--tmax", 1, "--dt-out", 1, "-o", tmp_path / "r2", check=False)
+    assert r.returncode == 2 and "mass -1.0 must be > 0" in r.stderr
+    snap.particles.mass[3] = 1.0
+    snap.particles.h[2] = -0.1
+    write_snapshot(neg, snap)
+    r = dustsph("run", neg, "--tmax", 1, "--dt-out", 1, "-o", tmp_path / "r3", check=False)
+    assert r.returncode == 2 and "smoothing_length -0.1 must be > 0" in r.stderr
+
+
+def test_nan_in_input_is_rejected(tmp_path):
+    snap = setups.make("box", ["n_x=6"])
+    snap.particles.vel[5, 0] = np.nan
+    ic = tmp_path / "nan.h5"
+    write_snapshot(ic, snap)
+    r = dustsph("run", ic, "--tmax", 1, "--dt-out", 1, "-o", tmp_path / "r", check=False)
+    assert r.returncode == 2 and "particle 5: vel is not finite" in r.stderr
+
+
+def test_nan_during_run_stops_with_last_snapshot(tmp_path, monkeypatch):
+    import dustsph.integrate as integ
+
+    snap = setups.make("box", ["n_x=6"])
+    ic = tmp_path / "ic.h5"
+    write_snapshot(ic, snap)
+    calls = {"n": 0}
+    real = integ.drift_free
+
+    def poisoned(targets, pos, vel, dt, box):
+        real(targets, pos, vel, dt, box)
+        calls["n"] += 1
+        if calls["n"] == 3:
+            pos[7, 1] = np.inf
+
+    monkeypatch.setattr(integ, "drift_free", poisoned)
+    with pytest.raises(integ.SimulationError, match="position of particle id 7 is not finite"):
+        integ.run(ic, tmp_path / "r", tmax=1.0, dt_out=0.5, echo=False)
+    assert (tmp_path / "r" / "snap_failed.h5").exists()
+    assert "ERROR" in (tmp_path / "r" / "run.log").read_text()
+
+
+def test_info_prints_metadata(mixture_ic):
+    r = dustsph("info", mixture_ic)
+    assert "time" in r.stdout and "gas" in r.stdout and "dust" in r.stdout and "units" in r.stdout
+    assert "config" in r.stdout

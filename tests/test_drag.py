@@ -1,0 +1,121 @@
+"""Two-fluid drag (issue 3): DUSTYBOX in both schemes, kernels and backreaction modes; regime continuity.
+
+DUSTYBOX runs use drag_mode constant-ts (K = rho_d / t_s per pair), so the exact rate involves no SPH density
+estimate, and a small velocity difference (1e-3 c_s) so the two lattices stay aligned over 5 t_s (with
+|dv| ~ c_s the dust lattice slides through the gas one and the anisotropic lattice sum changes the rate by
+up to 4 %; measured, see test_large_velocity_difference). "t_s" below is the e-folding time of v_d - v_g:
+t_s without backreaction, t_s / (1 + eps) with it. Resolution 6^3 gas + 6^3 dust particles.
+"""
+import numpy as np
+import pytest
+
+from dustsph import setups
+from dustsph.drag import lambda_rho_code, stopping_time
+from dustsph.integrate import Simulation
+
+TS = 0.1
+
+
+def _box(eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS):
+    rate = (1 + eps) / ts if br else 1 / ts
+    dt = dt_over_ts / rate
+    snap = setups.make("dustybox", ["n_x=6", f"vd0={vd0}", f"dt_fixed={dt}", f"drag_scheme={scheme}",
+                                    "drag_mode=constant-ts", f"drag_ts={ts}", f"backreaction={br}",
+                                    f"dust_to_gas={eps}", f"drag_kernel={kernel}", f"drag_normalise={normalise}",
+                                    f"dust_offset={offset}"])
+    return Simulation(snap), rate, dt
+
+
+def _evolve(sim, rate, dt, t_end_over_ts=5.0):
+    p = sim.p
+    g = p.species == 0
+    d = ~g
+    dv0 = p.vel[d, 0].mean() - p.vel[g, 0].mean()
+    mom0 = (p.mass[:, None] * p.vel).sum(axis=0)
+    vg0 = p.vel[g].copy()
+    rec = []
+    nsteps = int(round(t_end_over_ts / rate / dt))
+    for _ in range(nsteps):
+        sim.advance(dt)
+        p = sim.p
+        dv = p.vel[d, 0].mean() - p.vel[g, 0].mean()
+        mom = (p.mass[:, None] * p.vel).sum(axis=0)
+        rec.append((sim.time, dv, np.abs(mom - mom0).max() / (p.mass.sum() * abs(dv0)),
+                    np.abs(p.vel[g] - vg0).max()))
+    return np.array(rec), dv0
+
+
+@pytest.mark.parametrize("kernel", ["double-hump", "W"])
+@pytest.mark.parametrize("eps", [1.0, 0.01])
+@pytest.mark.parametrize("br", [True, False])
+def test_dustybox_explicit(kernel, eps, br):
+    sim, rate, dt = _box(eps, br, "explicit", 0.05, kernel)
+    rec, dv0 = _evolve(sim, rate, dt)
+    t, dv = rec[:, 0], rec[:, 1]
+    exact = dv0 * np.exp(-rate * t)
+    assert np.max(np.abs(dv - exact)) / abs(dv0) < 1e-3
+    if br:
+        assert rec[:, 2].max() < 1e-12  # barycentric velocity constant
+    else:
+        assert rec[:, 3].max() < 1e-10 * abs(dv0)  # gas untouched (only round-off lattice pressure forces)
+
+
+@pytest.mark.parametrize("br", [True, False])
+def test_dustybox_implicit_first_order_and_stable(br):
+    errs = []
+    for f in (0.2, 0.1, 0.05):
+        sim, rate, dt = _box(1.0, br, "implicit", f)
+        rec, dv0 = _evolve(sim, rate, dt, 3.0)
+        exact = dv0 * np.exp(-rate * rec[:, 0])
+        errs.append(np.max(np.abs(rec[:, 1] - exact)) / abs(dv0))
+    ratios = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all((ratios > 1.8) & (ratios < 2.2)), (errs, ratios)  # error halves when dt halves
+    # dt = 10 t_s, with t_s small enough that the step still obeys the gas Courant limit
+    sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3)
+    rec, dv0 = _evolve(sim, rate, dt, 30.0)
+    live = np.abs(rec[:, 1]) > 1e-12 * abs(dv0)  # above round-off
+    assert live[:3].all()
+    assert np.all(rec[live, 1] * dv0 > 0)  # never overshoots: v_d - v_g keeps its sign
+    assert np.all(np.diff(np.abs(rec[live, 1])) <= 0)
+    assert abs(rec[-1, 1]) < 1e-12 * abs(dv0)  # relaxed to the terminal state (dv = 0 here)
+    if br:
+        assert rec[:, 2].max() < 1e-12
+
+
+@pytest.mark.parametrize("kernel,offset,expected", [("double-hump", 0.5, 1.008), ("double-hump", 0.0, 0.971),
+                                                    ("W", 0.5, 0.995), ("W", 0.0, 0.63)])
+def test_unnormalised_drag_rates(kernel, offset, expected):
+    """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): W loses a third
+    of the drag when dust sits on top of gas (BF05's injection), the double hump 3 %."""
+    sim, rate, dt = _box(1.0, False, "explicit", 0.02, kernel, normalise=False, offset=offset)
+    rec, dv0 = _evolve(sim, rate, dt, 1.0)
+    measured = -np.log(rec[-1, 1] / dv0) / (rate * rec[-1, 0])
+    assert measured == pytest.approx(expected, abs=0.01)
+
+
+def test_large_velocity_difference():
+    """dv = c_s: the dust lattice slides across the gas lattice; the rate stays within 5 %."""
+    sim, rate, dt = _box(1.0, False, "explicit", 0.02, vd0=1.0)
+    rec, dv0 = _evolve(sim, rate, dt, 2.0)
+    exact = dv0 * np.exp(-rate * rec[:, 0])
+    assert np.max(np.abs(rec[:, 1] / exact - 1)) < 0.05
+
+
+def test_stopping_time_continuous_across_epstein_stokes():
+    lam_rho = lambda_rho_code(2e-15)
+    rho_g, cs, rho_int, dv = 3e-3, 0.05, 1.7e12, 1e-6
+    lam = lam_rho / rho_g
+    s_switch = 2.25 * lam
+    ts_e, reg_e = stopping_time(s_switch * (1 - 1e-9), rho_int, rho_g, cs, dv, lam_rho)
+    ts_s, reg_s = stopping_time(s_switch * (1 + 1e-9), rho_int, rho_g, cs, dv, lam_rho)
+    assert (reg_e, reg_s) == (0, 1)
+    assert abs(ts_s / ts_e - 1) < 0.01
+    # Reynolds-number branches are continuous too (Re = 1 exactly; Re = 800 within BF05's rounding of 0.44)
+    s = 10 * lam
+    dv1 = lam * cs / (4 * s)
+    a, _ = stopping_time(s, rho_int, rho_g, cs, dv1 * (1 - 1e-9), lam_rho)
+    b, _ = stopping_time(s, rho_int, rho_g, cs, dv1 * (1 + 1e-9), lam_rho)
+    assert abs(a / b - 1) < 1e-6
+    a, _ = stopping_time(s, rho_int, rho_g, cs, 800 * dv1 * (1 - 1e-9), lam_rho)
+    b, _ = stopping_time(s, rho_int, rho_g, cs, 800 * dv1 * (1 + 1e-9), lam_rho)
+    assert abs(a / b - 1) < 0.02
