@@ -72,7 +72,7 @@ def test_dustybox_implicit_first_order_and_stable(br):
     assert np.all((ratios > 1.8) & (ratios < 2.2)), (errs, ratios)  # error halves when dt halves
     # dt = 10 t_s, with t_s small enough that the step still obeys the gas Courant limit
     sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3)
-    rec, dv0 = _evolve(sim, rate, dt, 30.0)
+    rec, dv0 = _evolve(sim, rate, dt, 100.0)
     live = np.abs(rec[:, 1]) > 1e-12 * abs(dv0)  # above round-off
     assert live[:3].all()
     assert np.all(rec[live, 1] * dv0 > 0)  # never overshoots: v_d - v_g keeps its sign
