@@ -24,6 +24,8 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "grav_C": (1.0, "gravity substep factor on sqrt(h/|f|) (BF05: 1) [-]"),
     "grav_orbit": (0.05, "gravity substep cap as a fraction of 1/Omega [-]"),
     "omega_z": (0.0, "vertical gravity -omega_z^2 z of a local box (settling tests) [1/code time], 0 = off"),
+    "damping": (0.0, "velocity damping rate for relaxing initial conditions, v *= exp(-damping dt) [1/code time]"),
+    "damping_gas_only": (False, "apply the damping to gas particles only (a gas column held in equilibrium)"),
     "zeta": (0.1, "artificial viscosity parameter (BF05's zeta, the usual alpha) [-]"),
     "av_beta": (0.0, "quadratic (beta) viscosity on approaching pairs [-]"),
     "av_all_pairs": (True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)"),
@@ -132,7 +134,7 @@ def check_physics(physics: dict) -> None:
               "force_factor", "sigma_H2_cm2", "drag_substep_factor", "explicit_drag_factor", "R0"):
         if not float(physics[k]) > 0:
             raise ValueError(f"{k}={physics[k]!r} must be > 0")
-    for k in ("omega_z", "zeta", "av_beta", "r_acc", "r_escape", "dt_max", "dt_fixed", "q", "grain_size_cm",
+    for k in ("damping", "omega_z", "zeta", "av_beta", "r_acc", "r_escape", "dt_max", "dt_fixed", "q", "grain_size_cm",
               "drag_substeps"):
         if float(physics[k]) < 0:
             raise ValueError(f"{k}={physics[k]!r} must be >= 0")

@@ -271,6 +271,12 @@ class Simulation:
         self.nstep += 1
         self.evaluate(vpred)
         self.kick(0.5 * dt)
+        if self.phys["damping"] > 0:
+            f = math.exp(-self.phys["damping"] * dt)
+            if self.phys["damping_gas_only"]:
+                self.p.vel[self.p.species == GAS] *= f
+            else:
+                self.p.vel *= f
         self._check_finite("step")
 
     # ------------------------------------------------------------------ output
