@@ -1,0 +1,45 @@
+# The default dustsph study: BF05's eight grain sizes at a scale a 2-core laptop finishes in under 30 minutes
+# (`snakemake --cores 2`; measured time in README.md). Compared with BF05 (workflow/presets/paper-lowres.yaml)
+# it uses fewer particles and a larger inner radius (the global time step is set by the innermost, hottest
+# particles), with BF05's times: 8 orbits (at 100 au) of gas relaxation, then 8 orbits with dust.
+# Every key, its unit, range and default: workflow/schemas/config.schema.yaml. Unknown keys are errors.
+
+results: results
+
+disc:
+  N_gas: 2000            # gas particles (BF05 low resolution: ~25 000)
+  M_gas: 0.0099          # M_sun
+  R_in_au: 10.0          # au (BF05: 0.5)
+  R_out_au: 300.0        # au
+  p: 1.5                 # Sigma ~ R^-p
+  q: 0.375               # c_s ~ R^-q
+  H_over_R: 0.05         # at R0_au
+  R0_au: 100.0           # au
+  r_acc_au: 8.0          # au, accretion radius (BF05: 0.4 for R_in = 0.5)
+  zeta: 0.1              # artificial viscosity
+  pressure_corrected: false
+  seed: 42
+
+relax:
+  duration: 8orbits      # BF05: 8 orbits at 100 au (~8000 yr)
+  dt_out: 1orbit         # restart snapshots of the relaxation
+  resources: {threads: 2, mem_mb: 2000, runtime: 30}   # runtime in minutes
+
+dust:
+  sizes: [1um, 10um, 100um, 1mm, 1cm, 10cm, 1m, 10m]
+  dust_fraction: 0.01    # dust / total mass (BF05: 1 %)
+  grain_density_gcc: 1.0 # g/cm^3
+  duration: 8orbits      # after injection (BF05: 8 orbits)
+  dt_out: 200yr          # every snapshot is reduced (Fig. 5: all times; Fig. 6: 400 yr after injection)
+  drag: implicit
+  backreaction: false
+  resources: {threads: 1, mem_mb: 2000, runtime: 60}   # two runs side by side on 2 cores
+
+physics: {}              # extra `dustsph run --set key=value` physics parameters (see `dustsph params`)
+
+reduce:
+  nR: 48
+  nz: 40
+  nxy: 96
+  profile_radius_au: 150.0
+  resources: {threads: 1, mem_mb: 2000, runtime: 30}

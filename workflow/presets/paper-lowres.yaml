@@ -1,0 +1,30 @@
+# BF05's low-resolution study (their Figs. 1, 2, 4): ~25 000 SPH particles, R_in = 0.5 au, 8 orbits of gas
+# relaxation then 8 orbits with dust, all eight grain sizes. A cluster job per size:
+#   snakemake --configfile workflow/presets/paper-lowres.yaml --workflow-profile workflow/profiles/slurm
+# Overlays config.yaml (keys not given here keep the defaults there). With one global time step and
+# R_in = 0.5 au a run takes ~10^6 steps: the runtimes below are first-attempt limits; the SLURM profile
+# retries a timed-out job, which resumes from its last snapshot with twice (then three times) the limit.
+
+results: results/paper-lowres
+
+disc:
+  N_gas: 25000
+  R_in_au: 0.5
+  r_acc_au: 0.4
+
+relax:
+  duration: 8orbits
+  dt_out: 0.25orbits
+  resources: {threads: 16, mem_mb: 8000, runtime: 2880}
+
+dust:
+  sizes: [1um, 10um, 100um, 1mm, 1cm, 10cm, 1m, 10m]
+  duration: 8orbits
+  dt_out: 100yr
+  resources: {threads: 16, mem_mb: 8000, runtime: 2880}
+
+reduce:
+  nR: 64
+  nz: 48
+  nxy: 128
+  resources: {threads: 4, mem_mb: 8000, runtime: 120}

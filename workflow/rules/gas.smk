@@ -1,0 +1,53 @@
+# Gas stage: set up the disc, relax it ONCE (8 orbits in BF05); every grain size starts from the relaxed gas.
+
+
+rule setup_gas:
+    """Gas disc initial conditions (dustsph setup disc)."""
+    output:
+        PATHS["gas_ic"],
+    log:
+        log_path("setup_gas"),
+    params:
+        disc=lambda wildcards: set_args(config["disc"]),
+        physics=lambda wildcards: set_args(config["physics"]),
+        prov=provenance_arg("gas", "setup_gas"),
+        stamp=PROVENANCE_SCRIPT,
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        ENV
+    shell:
+        "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
+        "python -m dustsph.cli setup disc {params.disc} {params.physics} --force -o {output} > {log} 2>&1 && "
+        "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
+
+
+rule relax_gas:
+    """Evolve the gas alone, resumably: the restart snapshots go to an undeclared run directory."""
+    input:
+        rules.setup_gas.output,
+    output:
+        PATHS["relaxed"],
+    log:
+        log_path("relax_gas"),
+    benchmark:
+        f"{RESULTS}/gas/relax_gas.benchmark.tsv"
+    params:
+        rundir=RELAX_RUNDIR,
+        duration=config["relax"]["duration"],
+        dt_out=config["relax"]["dt_out"],
+        prov=provenance_arg("relax", "relax_gas"),
+        stamp=PROVENANCE_SCRIPT,
+    threads: config["relax"]["resources"]["threads"]
+    resources:
+        mem_mb=res("relax", "mem_mb"),
+        runtime=lambda wildcards, attempt: res("relax", "runtime", attempt),
+    conda:
+        ENV
+    shell:
+        "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
+        "python -m dustsph.cli relax {input} --duration {params.duration} --dt-out {params.dt_out} "
+        "--rundir {params.rundir} -o {output} >> {log} 2>&1 && "
+        "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
