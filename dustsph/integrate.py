@@ -356,8 +356,13 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
             raise ValueError(f"--tmax {tmax!r} must be later than the initial time {t_ic!r}")
         physics = dict(ic.config.get("physics", {}))
         physics.update(physics_overrides or {})
+        ic_hash = _file_sha256(ic_path)
         if existing:
             snap = read_snapshot(existing[-1], restart=True)
+            recorded = snap.config.get("run", {}).get("ic_sha256")
+            if recorded and recorded != ic_hash:
+                raise ValueError(f"{rundir} holds a run started from other initial conditions than {ic_path} "
+                                 "(sha256 differs); use another run directory")
             index = int(existing[-1].name[5:-3])
             log(f"resuming from {existing[-1].name} at t={snap.time:.6g} (step {snap.step})")
             run_cfg = snap.config.get("run", {})
@@ -373,7 +378,7 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
         if ic.grain_size_cm is not None:
             config["physics"]["grain_size_cm"] = ic.grain_size_cm
             config["physics"]["grain_density_gcc"] = ic.grain_density_gcc
-        config["run"] = {"ic": str(ic_path), "t_start": t_ic, "tmax": tmax, "dt_out": dt_out,
+        config["run"] = {"ic": str(ic_path), "ic_sha256": ic_hash, "t_start": t_ic, "tmax": tmax, "dt_out": dt_out,
                          "t_inject": config.get("run", {}).get("t_inject", ic.config.get("t_inject", t_ic))
                          if ic.grain_size_cm is not None else None,
                          "dustsph_version": __version__}
@@ -438,6 +443,16 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
         return final
     finally:
         log.close()
+
+
+def _file_sha256(path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def _log_output(sim: Simulation, log, index: int) -> None:

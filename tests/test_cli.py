@@ -191,3 +191,11 @@ def test_info_prints_metadata(mixture_ic):
     r = dustsph("info", mixture_ic)
     assert "time" in r.stdout and "gas" in r.stdout and "dust" in r.stdout and "units" in r.stdout
     assert "config" in r.stdout
+
+
+def test_resume_refuses_other_initial_conditions(mixture_ic, tmp_path):
+    dustsph("run", mixture_ic, "--tmax", 0.1, "--dt-out", 0.1, "-o", tmp_path / "r", "--quiet")
+    other = tmp_path / "other.h5"
+    dustsph("setup", "dustybox", "--set", "n_x=6", "--set", "vd0=0.5", "-o", other)
+    r = dustsph("run", other, "--tmax", 0.2, "--dt-out", 0.1, "-o", tmp_path / "r", "--quiet", check=False)
+    assert r.returncode == 2 and "other initial conditions" in r.stderr
