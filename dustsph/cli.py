@@ -116,7 +116,7 @@ def _cmd_info(args):
         s = read_snapshot(path)
         p = s.particles
         m = s.species_mass()
-        print(f"{path}: dustsph snapshot (schema 1, written by dustsph {s.config.get('run', {}).get('dustsph_version', '?')})")
+        print(f"{path}: dustsph snapshot (schema 1, written by dustsph {s.written_by})")
         print(f"  time      {s.time:.8g} code = {units.code_to_yr(s.time):.6g} yr   step {s.step}")
         print(f"  gas       {p.count(0):>9d} particles  mass {m[0]:.6g} M_sun")
         print(f"  dust      {p.count(1):>9d} particles  mass {m[1]:.6g} M_sun"
@@ -223,6 +223,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("dustsph: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
     except Exception as e:  # SimulationError and friends
         from .integrate import SimulationError
 

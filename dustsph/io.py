@@ -49,6 +49,7 @@ class Snapshot:
     grain_size_cm: float = None
     grain_density_gcc: float = None
     extra: dict = field(default_factory=dict)  # restart data (e.g. accelerations), stored under /restart
+    written_by: str = None  # dustsph version that wrote the file (read back from the root attribute)
 
     def __post_init__(self):
         for name in ("accreted_mass", "escaped_mass"):
@@ -176,7 +177,8 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
                         config=json.loads(a["config"]), accreted_mass=a["accreted_mass"],
                         escaped_mass=a["escaped_mass"], accreted_count=a["accreted_count"],
                         escaped_count=a["escaped_count"], initial_mass=a["initial_mass"],
-                        grain_size_cm=gsize, grain_density_gcc=gdens, extra=extra)
+                        grain_size_cm=gsize, grain_density_gcc=gdens, extra=extra,
+                        written_by=str(a.get("dustsph_version", "?")))
 
 
 def snapshot_name(index: int) -> str:
