@@ -436,6 +436,13 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
             index += 1
             write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
             final = rundir / snapshot_name(index)
+        if sim.p.count(DUST):
+            try:  # a user can tell at a glance whether the run is trustworthy; never fails the run
+                from .summary import format_summary, run_summary
+
+                log(format_summary(run_summary([final])))
+            except Exception as e:  # pragma: no cover
+                log(f"run summary unavailable: {e}")
         wall = _time.perf_counter() - wall0
         log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps in {wall:.1f} s; phase times "
             + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())

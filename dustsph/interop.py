@@ -17,9 +17,10 @@ Phantom conventions followed (Phantom ``src/main/part.F90``, ``readwrite_dumps_c
   in CODE units (cm / udist, g cm^-3 / (umass / udist^3)), ``udist``, ``umass``, ``utime`` and ``umagfd`` (cgs),
   ``ieos`` = 3 (locally isothermal, c_s^2 = polyk r^(-2 qfacdisc)) with ``RK2 = 1.5 polyk``, ``qfacdisc = q``,
   or ``ieos`` = 1 (isothermal, c_s^2 = polyk) for an isothermal run;
-- arrays: ``x, y, z, h, vx, vy, vz`` (float64), ``itype`` (int8), ``iorig`` (int64: the dustsph particle id),
-  plus ``rho`` (float64, the density of the particle's own species, BF05 eq. 8), which Phantom does not write:
-  sarracen uses it as the density column, SPLASH lists it as an extra column;
+- arrays: ``x, y, z, vx, vy, vz`` (float64), ``h`` (float32, Phantom's real*4, where SPLASH looks for it),
+  ``itype`` (int8), ``iorig`` (int64: the dustsph particle id), plus ``rho`` (float64, the density of the
+  particle's own species, BF05 eq. 8), which Phantom does not write: sarracen uses it as the density column;
+  SPLASH recomputes its density column from h (below);
 - the star: ``star='external'`` (default) sets ``iexternalforce = 1`` (Phantom's fixed point-mass star at the
   origin, mass1 = 1 code unit = 1 M_sun, which is dustsph's star); ``star='sink'`` writes it as a sink particle
   instead (``nptmass = 1``; m = M_star, h = accretion radius, ``maccreted`` = mass accreted so far).
@@ -74,9 +75,9 @@ SarracenFrames.__doc__ = """Gas and dust SarracenDataFrames of one snapshot (``d
 def _sarracen():
     try:
         import sarracen
-    except ImportError:
-        raise ImportError("sarracen is not installed: pip install 'dustsph[interop]' (or pip install sarracen)") \
-            from None
+    except ImportError as e:
+        raise ImportError(f"sarracen is needed for this and cannot be imported ({e}): "
+                          "pip install 'dustsph[interop]'") from None
     return sarracen
 
 
@@ -109,24 +110,24 @@ def _physics(snap) -> dict:
     return {**default_physics(), **(snap.config.get("physics") or {})}
 
 
-def _species_mass(snap, code) -> float:
+def _species_mass(snap, code, strict: bool = True) -> float:
     p = snap.particles
     m = p.mass[p.species == code]
     if len(m) == 0:
         return 0.0
     lo, hi = float(m.min()), float(m.max())
-    if hi - lo > 1e-12 * hi:
+    if strict and hi - lo > 1e-12 * hi:
         name = "gas" if code == GAS else "dust"
         raise ValueError(f"{name} particles have masses from {lo:.6g} to {hi:.6g} (code units): a Phantom dump "
                          "stores one mass per particle type (massoftype), so it cannot hold this snapshot")
     return float(m[0])
 
 
-def phantom_header(snapshot, star: str = "external") -> dict:
+def phantom_header(snapshot, star: str = "external", strict_masses: bool = True) -> dict:
     """The Phantom header entries (numpy scalars, code units) for ``snapshot``; see the module docstring.
 
-    Raises ValueError for a star mode other than 'external', 'sink' or 'none', and for unequal masses
-    within a species.
+    Raises ValueError for a star mode other than 'external', 'sink' or 'none', and (with ``strict_masses``)
+    for unequal masses within a species; otherwise ``massoftype`` holds the first particle's mass.
     """
     if star not in STAR_CHOICES:
         raise ValueError(f"star {star!r} unknown; allowed: {', '.join(STAR_CHOICES)}")
@@ -163,18 +164,19 @@ def phantom_header(snapshot, star: str = "external") -> dict:
         "gamma": 1.0, "rhozero": 0.0, "RK2": 1.5 * polyk, "polyk2": 0.0, "qfacdisc": q, "qfacdisc2": 0.0,
         "hfact": float(phys["hfact"]), "tolh": float(phys["h_tol"]), "C_cour": float(phys["courant"]),
         "C_force": float(phys["force_factor"]), "alpha": float(phys["zeta"]), "alphau": 0.0, "alphaB": 0.0,
-        "massoftype": _species_mass(snap, GAS), **{f"massoftype_{i}": 0.0 for i in range(2, 9)},
+        "massoftype": _species_mass(snap, GAS, strict_masses), **{f"massoftype_{i}": 0.0 for i in range(2, 9)},
         "Bextx": 0.0, "Bexty": 0.0, "Bextz": 0.0,
         "get_conserv": 1.0, "etot_in": 0.0, "angtot_in": 0.0, "totmom_in": 0.0,
         "maccr_gas": snap.accreted_mass[GAS], "maccr_dust": snap.accreted_mass[DUST],
         "mesc_gas": snap.escaped_mass[GAS], "mesc_dust": snap.escaped_mass[DUST],
     }
-    reals["massoftype_7"] = _species_mass(snap, DUST)
+    reals["massoftype_7"] = _species_mass(snap, DUST, strict_masses)
     box = [float(b) for b in phys.get("box", [0.0, 0.0, 0.0])]
-    if any(b > 0 for b in box):
-        for ax, L in zip("xyz", box):
-            if L > 0:
-                reals[f"{ax}min"], reals[f"{ax}max"] = 0.0, L
+    for k, (ax, L) in enumerate(zip("xyz", box)):
+        if L > 0 and p.n:  # periodic: dustsph stores only the lengths; centre the domain on the particles
+            lo, hi = float(p.pos[:, k].min()), float(p.pos[:, k].max())
+            reals[f"{ax}min"] = lo - 0.5 * (L - (hi - lo))
+            reals[f"{ax}max"] = reals[f"{ax}min"] + L
     if has_dust:
         reals["mdust_in"] = float(snap.initial_mass[DUST])
         reals["grainsize"] = units.cm_to_code(float(snap.grain_size_cm))
@@ -226,7 +228,7 @@ def to_sarracen(snapshot) -> SarracenFrames:
     snap = _load(snapshot)
     p = snap.particles
     rho = _densities(snap)
-    hdr = phantom_header(snap)
+    hdr = phantom_header(snap, strict_masses=False)  # per-particle masses are in the 'm' column
     frames = []
     for code in (GAS, DUST):
         sel = p.species == code
@@ -324,7 +326,8 @@ def _cmd_export(args):
 
 
 def register(subparsers) -> None:
-    """Add ``dustsph export --format phantom SNAPSHOT -o DUMP [--star external|sink|none] [--force]``."""
+    """Add ``dustsph export --format phantom SNAPSHOT -o DUMP [--star external|sink|none] [--force]`` and
+    ``dustsph summary`` (:mod:`dustsph.summary`)."""
     s = subparsers.add_parser("export", help="write a snapshot in another code's format (Phantom dump for "
                               "SPLASH / sarracen / Phantom)")
     s.add_argument("snapshot", help="a dustsph snapshot (HDF5)")
@@ -334,3 +337,6 @@ def register(subparsers) -> None:
                    help="the central star: Phantom's fixed external point mass (default), a sink particle, or none")
     s.add_argument("--force", action="store_true", help="overwrite an existing output")
     s.set_defaults(func=_cmd_export)
+    from .summary import register as register_summary
+
+    register_summary(subparsers)  # `dustsph summary` (skipped if dustsph.cli registers dustsph.summary itself)

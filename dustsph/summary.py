@@ -23,6 +23,7 @@ renders the dictionary as a fixed-width table with the flags under it.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -34,7 +35,7 @@ from . import __version__, units
 from .config import PHYSICS_PARAMS, default_physics
 from .particles import DUST, GAS
 
-__all__ = ["format_summary", "register", "run_summary", "sph_densities", "THRESHOLDS"]
+__all__ = ["THRESHOLDS", "format_summary", "register", "run_summary", "sph_densities"]
 
 #: limits above which a run is flagged (fractions unless said otherwise)
 THRESHOLDS = {
@@ -132,7 +133,7 @@ def _stokes(snap, phys, geom, rho_g):
         return out
     s = units.cm_to_code(snap.grain_size_cm)
     rho_int = units.gcc_to_code(snap.grain_density_gcc)
-    R, omega, cs = geom if geom is not None else (None, None, None)
+    _, omega, cs = geom if geom is not None else (None, None, None)
     cs_d = cs[dust] if cs is not None else np.full(dust.sum(), float(phys["cs0"]))
     rg = rho_g[dust]
     ok = rg > 0
@@ -209,7 +210,7 @@ def _resolution(snap, phys, geom):
     alphas = []
     R0 = float(phys.get("R0", 1.0))
     best = None
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in itertools.pairwise(edges):
         sel = (R >= a) & (R < b)
         if sel.sum() < 3:
             continue
@@ -398,7 +399,7 @@ def format_summary(summary: dict) -> str:
         rows.append([r["grain_label"], _g(r["time_since_injection_yr"], "{:.4g}"), stokes, mu, accs, escs, hh,
                      alpha, verdict])
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
-    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()
     out = [f"dustsph run summary (dustsph {summary.get('dustsph_version', '?')}): "
            + ("all runs pass the checks" if summary.get("trustworthy") else "some runs need a look (flags below)"),
            line(head), line(["-" * w for w in widths])]
@@ -414,25 +415,34 @@ def format_summary(summary: dict) -> str:
     return "\n".join(out)
 
 
+def _write(path, text: str) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+
+
 def _cmd_summary(args):
     s = run_summary(args.paths)
-    if args.json:
-        text = json.dumps(s, indent=2)
-    else:
-        text = format_summary(s)
+    text = json.dumps(s, indent=2) if args.json else format_summary(s)
     if args.output:
-        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.output).write_text(text + "\n")
+        _write(args.output, text)
     else:
         print(text)
+    if args.json_output:
+        _write(args.json_output, json.dumps(s, indent=2))
 
 
 def register(subparsers) -> None:
-    """Add ``dustsph summary PATH... [--json] [-o FILE]``."""
+    """Add ``dustsph summary PATH... [--json] [-o FILE] [--json-output FILE]`` (once: a second call does nothing)."""
+    if "summary" in subparsers.choices:
+        return
     s = subparsers.add_parser("summary", help="trust-at-a-glance summary of runs (one row per grain size)")
     s.add_argument("paths", nargs="+", help="snapshot files and/or run directories")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("-o", "--output", help="write to this file instead of the terminal")
+    s.add_argument("--json-output", metavar="FILE", help="also write the JSON form to FILE (for reports)")
     s.set_defaults(func=_cmd_summary)
 
 
