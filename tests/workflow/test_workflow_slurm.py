@@ -181,12 +181,14 @@ def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
         raise AssertionError(f"SLURM run failed:\n{proc.stdout[-6000:]}\n{logs}")
     out = proc.stdout
     assert job_counts(out) == {"setup_gas": 1, "relax_gas": 1, "add_dust": 2, "evolve_dust": 2,
-                               "reduce_dust": 2, "plot_figures": 1, "write_config": 1, "all": 1}
+                               "reduce_dust": 2, "plot_figures": 1, "summarise_runs": 1, "write_config": 1,
+                               "all": 1}
     submitted = out.count("has been submitted with SLURM jobid")
-    assert submitted == 9, out[-4000:]  # all but the local rules all and write_config
+    assert submitted == 10, out[-4000:]  # all but the local rules all and write_config
     assert (workdir / "results" / "figures" / "fig6_vz_contours.png").is_file()
     for size in ("100um", "1mm"):
         assert (workdir / "results" / "reduce" / f"{size}.nc").is_file()
+        assert size in (workdir / "results" / "summary" / "run_summary.txt").read_text()
     # the simulation jobs ran inside SLURM allocations with their threads
     log = (workdir / "results" / "dust" / "1mm" / "evolve_dust.log").read_text()
     assert "threads=1" in log

@@ -1,7 +1,9 @@
 """The Snakemake study: DAG shape, config validation, lint, the tiny study end to end (report, provenance)."""
 from __future__ import annotations
 
+import base64
 import json
+import re
 
 import h5py
 import pytest
@@ -14,7 +16,7 @@ FIGURES = ["fig1_faceon", "fig2_edgeon", "fig3_mu_contours", "fig4_dust_to_gas",
 
 def expected_counts(n_sizes: int) -> dict[str, int]:
     return {"setup_gas": 1, "relax_gas": 1, "add_dust": n_sizes, "evolve_dust": n_sizes,
-            "reduce_dust": n_sizes, "plot_figures": 1, "write_config": 1, "all": 1}
+            "reduce_dust": n_sizes, "plot_figures": 1, "summarise_runs": 1, "write_config": 1, "all": 1}
 
 
 # ------------------------------------------------------------------------------------------------ DAG
@@ -70,6 +72,7 @@ BAD = {
     "bad time": ("dust:\n  duration: 8 orbits\n", "dust.duration"),
     "zero time": ("relax:\n  dt_out: 0yr\n", "relax.dt_out"),
     "bad drag scheme": ("dust:\n  drag: semi\n", "dust.drag"),
+    "same size twice": ("dust:\n  sizes: [1mm, 1cm, 1000um]\n", "dust.sizes[2]"),
 }
 
 
@@ -113,6 +116,7 @@ def test_tiny_study_outputs(tiny_study):
     for name in ("setup_gas.log", "relax_gas.log", "relax_gas.benchmark.tsv"):
         assert (r / "gas" / name).is_file()
     assert (r / "config" / "study.yaml").is_file()
+    assert (r / "logs" / "summarise_runs.log").is_file()
     # everything is up to date afterwards
     again = run_snakemake(d, "-n", "--cores", "2", "--configfile", TINY).stdout
     assert "Nothing to be done" in again
@@ -172,6 +176,31 @@ def test_tiny_study_final_is_last_snapshot(tiny_study):
     assert list((r / "runs" / "dust").glob("1mm-*/snap_*.h5"))
 
 
+def test_tiny_study_run_summary(tiny_study):
+    """results/summary: the `dustsph summary` table and its JSON, one run per grain size, with provenance."""
+    import dustsph
+
+    d, _ = tiny_study
+    r = d / "results" / "summary"
+    text = (r / "run_summary.txt").read_text()
+    assert text.startswith("dustsph run summary")
+    rows = {line.split()[0]: line for line in text.splitlines() if line.split() and
+            line.split()[0] in ("100um", "1mm")}
+    assert set(rows) == {"100um", "1mm"}, text  # one table row per grain size
+    for col in ("St min/median/max", "R(mu=1)[au]", "accreted dust", "escaped g/d", "h>H (gas)", "alpha_SS"):
+        assert col in text
+    summary = json.loads((r / "run_summary.json").read_text())
+    assert [run["grain_label"] for run in summary["runs"]] == ["100um", "1mm"]
+    for run in summary["runs"]:
+        assert run["n_snapshots"] == 6 and run["time_since_injection_yr"] == pytest.approx(500.0, rel=1e-6)
+        assert run["stokes"]["min"] > 0 and run["stokes"]["max"] >= run["stokes"]["min"]
+        assert run["resolution"]["alpha_ss_max"] is not None
+    side = json.loads((r / "provenance.json").read_text())
+    assert side["rule"] == "summarise_runs" and side["dustsph_version"] == dustsph.__version__
+    assert set(side["outputs"]) == {"results/summary/run_summary.txt", "results/summary/run_summary.json"}
+    assert side["config"]["dust"]["sizes"] == ["100um", "1mm"] and "reduce" not in side["config"]
+
+
 def test_tiny_study_report(tiny_study):
     d, _ = tiny_study
     run_snakemake(d, "--configfile", TINY, "--report", "report.html")
@@ -181,6 +210,12 @@ def test_tiny_study_report(tiny_study):
     assert "BF05 Fig. 1" in html and "BF05 Fig. 6" in html  # captions
     assert "study.yaml" in html and "Configuration" in html  # the configuration
     assert "500yr after dust injection" in html  # captions are rendered with the study's config
+    assert "run_summary.txt" in html and "run_summary.json" in html and "Run summary" in html
+    assert "One row per grain size" in html and "(100um, 1mm; labelled by dustsph" in html  # its caption
+    embedded = re.search(r"filename=run_summary\.txt;base64,([A-Za-z0-9+/=]+)", html)
+    assert embedded, "the run summary is not embedded in the report"
+    table = base64.b64decode(embedded.group(1)).decode()
+    assert table == (d / "results" / "summary" / "run_summary.txt").read_text()
 
 
 def test_rerun_after_config_change_reruns_only_dust(tiny_study, tmp_path):
@@ -191,4 +226,13 @@ def test_rerun_after_config_change_reruns_only_dust(tiny_study, tmp_path):
     out = run_snakemake(d, "-n", "--cores", "2", "--configfile", TINY, extra).stdout
     counts = job_counts(out)
     assert "relax_gas" not in counts and "setup_gas" not in counts
-    assert counts["evolve_dust"] == 2
+    assert counts["evolve_dust"] == 2 and counts["summarise_runs"] == 1
+
+
+def test_rerun_after_reduce_change_keeps_the_summary(tiny_study, tmp_path):
+    """The run summary reads the snapshots, not the reductions: a reduce setting leaves it alone."""
+    d, _ = tiny_study
+    extra = tmp_path / "grid.yaml"
+    extra.write_text("reduce:\n  nR: 20\n")
+    counts = job_counts(run_snakemake(d, "-n", "--cores", "2", "--configfile", TINY, extra).stdout)
+    assert counts == {"reduce_dust": 2, "plot_figures": 1, "write_config": 1, "all": 1}

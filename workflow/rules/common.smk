@@ -3,6 +3,7 @@
 
 import hashlib
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -67,8 +68,18 @@ def validate_config(cfg, schema):
                 raise WorkflowError(f"config error: {sec}.{k} = {cfg[sec][k]!r}: a time must be > 0")
     try:
         from dustsph.config import PHYSICS_PARAMS
+        from dustsph.units import parse_length_cm
     except ImportError:  # pragma: no cover - dustsph not importable by this Python: the jobs will say so
-        PHYSICS_PARAMS = None
+        PHYSICS_PARAMS = parse_length_cm = None
+    if parse_length_cm is not None:  # '1mm' and '1000um' would be the same run twice (and one summary row)
+        seen = []
+        for i, s in enumerate(cfg["dust"]["sizes"]):
+            cm = parse_length_cm(s)
+            for j, (t, tcm) in enumerate(seen):
+                if math.isclose(cm, tcm, rel_tol=1e-9):
+                    raise WorkflowError(f"config error: dust.sizes[{i}] = {s!r} is the same grain size as "
+                                        f"dust.sizes[{j}] = {t!r}")
+            seen.append((s, cm))
     if PHYSICS_PARAMS is not None:
         for k in cfg["physics"]:
             if k not in PHYSICS_PARAMS:
@@ -117,14 +128,14 @@ def _digest(obj):
 def stage_config(stage, size=None):
     """The part of the config that determines a stage's outputs (recorded in them as provenance)."""
     c = {"disc": config["disc"], "physics": config["physics"]}
-    if stage in ("relax", "dust", "reduce", "figures"):
+    if stage in ("relax", "dust", "reduce", "figures", "summary"):
         c["relax"] = {k: v for k, v in config["relax"].items() if k != "resources"}
-    if stage in ("dust", "reduce", "figures"):
+    if stage in ("dust", "reduce", "figures", "summary"):
         c["dust"] = {k: v for k, v in config["dust"].items() if k not in ("resources", "sizes")}
         c["dust"]["size"] = size
     if stage in ("reduce", "figures"):
         c["reduce"] = {k: v for k, v in config["reduce"].items() if k != "resources"}
-    if stage == "figures":
+    if stage in ("figures", "summary"):  # all sizes (the summary does not depend on the reduction)
         c["dust"]["sizes"] = SIZES
         del c["dust"]["size"]
     return c
@@ -149,6 +160,9 @@ PATHS = {
     "reduced": f"{RESULTS}/reduce/{{size}}.nc",
     "figures": f"{RESULTS}/figures",
     "study": f"{RESULTS}/config/study.yaml",
+    "summary": f"{RESULTS}/summary",
+    "summary_txt": f"{RESULTS}/summary/run_summary.txt",
+    "summary_json": f"{RESULTS}/summary/run_summary.json",
 }
 
 

@@ -29,7 +29,11 @@ set-resources:
   plot_figures:
     mem_mb: 4000
     runtime: 30
+  summarise_runs:
+    mem_mb: 2000
+    runtime: 15
 set-threads:
   setup_gas: 1
   add_dust: 1
   plot_figures: 1
+  summarise_runs: 1
