@@ -36,7 +36,11 @@ def _time_steps(snap, steps: int) -> dict:
     n = sim.p.n
     pairs = len(sim.nbr)
     h = sim.p.h
-    return {"N": n, "steps": steps, "wall_per_step_s": wall / steps,
+    out = {}
+    if sim.phys["gravity"]:  # cost of one orbit at 100 au with the global (BF05) step
+        steps_orbit = 2 * math.pi / dt
+        out = {"dt": dt, "steps_per_orbit_100au": steps_orbit, "wall_per_orbit_s": steps_orbit * wall / steps}
+    return {**out, "N": n, "steps": steps, "wall_per_step_s": wall / steps,
             "phases_per_step_s": {k: v / steps for k, v in sim.timers.items()},
             "particle_updates_per_s": n * steps / wall, "pairs_per_s": pairs * steps / wall,
             "neighbours_mean": pairs / n, "h_max_over_min": float(h.max() / h.min())}
@@ -68,7 +72,9 @@ def main(args) -> None:
                     print(f"{kind:4s} N={r['N']:>7d} threads={nt}: {1e3 * r['wall_per_step_s']:8.1f} ms/step "
                           f"[{ph} ms] {r['particle_updates_per_s']:9.0f} updates/s "
                           f"{r['pairs_per_s']:.3g} pairs/s, {r['neighbours_mean']:.0f} nbrs, "
-                          f"h max/min {r['h_max_over_min']:.0f}", flush=True)
+                          f"h max/min {r['h_max_over_min']:.0f}"
+                          + (f"; one orbit at 100 au = {r['steps_per_orbit_100au']:.0f} global steps "
+                             f"~ {r['wall_per_orbit_s'] / 3600:.2f} h" if "dt" in r else ""), flush=True)
     numba.set_num_threads(maxthreads)
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if args.json:
