@@ -13,7 +13,7 @@ import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_wk, support, wk
-from .neighbours import Tree, gather, min_image
+from .neighbours import Tree, gather, separation
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 
@@ -37,10 +37,8 @@ def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk
         rr = np.empty(e - s)  # candidate distances, computed once
         for k in range(s, e):
             j = nbr[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            rr[k - s] = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r2 = separation(pos, i, j, box)
+            rr[k - s] = np.sqrt(r2)
         hmax = radius[t] / rsup
         # value at the largest h the search radius allows
         gmax = -target
@@ -90,10 +88,8 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
         dh = 0.0
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r = np.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r2 = separation(pos, i, j, box)
+            r = np.sqrt(r2)
             w = kernel_wk(r, hi, kk)
             sn += w
             if species[j] == species[i]:

@@ -39,7 +39,7 @@ import numpy as np
 
 from . import units
 from .kernel import drag_kernel_k
-from .neighbours import min_image
+from .neighbours import separation
 
 DRAG_MODES = {"physical": 0, "constant-K": 1, "constant-ts": 2}
 REGIME_NAMES = ("epstein", "stokes_re<1", "stokes_1<re<800", "stokes_re>800")
@@ -84,10 +84,7 @@ def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_
             j = nbr[k]
             if species[j] == si:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = separation(pos, i, j, box)
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
@@ -114,10 +111,7 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
                 continue
             if si == 0 and not backreaction:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = separation(pos, i, j, box)
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
@@ -159,10 +153,7 @@ def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
             if c == 0.0:
                 continue
             j = nbr[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = separation(pos, i, j, box)
             proj = c * ((u[i, 0] - u[j, 0]) * dx + (u[i, 1] - u[j, 1]) * dy + (u[i, 2] - u[j, 2]) * dz) / r2
             ox += proj * dx
             oy += proj * dy
@@ -192,10 +183,7 @@ def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout)
             if c == 0.0:
                 continue
             j = nbr[k]
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = separation(pos, i, j, box)
             cx = c * dx / r2
             cy = c * dy / r2
             cz = c * dz / r2

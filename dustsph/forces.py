@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from .kernel import kernel_fk
-from .neighbours import min_image
+from .neighbours import separation
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
 
@@ -48,10 +48,7 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
             sj = species[j]
             if si == 1 and sj == 1:
                 continue
-            dx = min_image(pos[i, 0] - pos[j, 0], box[0])
-            dy = min_image(pos[i, 1] - pos[j, 1], box[1])
-            dz = min_image(pos[i, 2] - pos[j, 2], box[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = separation(pos, i, j, box)
             r = np.sqrt(r2)
             hj = h[j]
             fi = kernel_fk(r, hi, kk)

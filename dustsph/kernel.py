@@ -40,41 +40,6 @@ def dw_shape(q):
     return 0.0
 
 
-@nb.njit(cache=True, inline="always")
-def kernel_w(r, h):
-    """W(r, h) in 3D."""
-    return CNORM * w_shape(r / h) / (h * h * h)
-
-
-@nb.njit(cache=True, inline="always")
-def kernel_f(r, h):
-    """F(r, h) = (1/r) dW/dr, so that grad_a W_ab = F * (r_a - r_b). Finite at r = 0."""
-    q = r / h
-    h5 = h * h * h * h * h
-    if q < 1.0:
-        return CNORM * (-3.0 + 2.25 * q) / h5
-    elif q < 2.0:
-        t = 2.0 - q
-        return CNORM * (-0.75 * t * t) / (q * h5)
-    return 0.0
-
-
-@nb.njit(cache=True, inline="always")
-def kernel_dwdh(r, h):
-    """dW/dh at fixed r: -(3 w + q w') / (pi h^4)."""
-    q = r / h
-    return -CNORM * (3.0 * w_shape(q) + q * dw_shape(q)) / (h * h * h * h)
-
-
-@nb.njit(cache=True, inline="always")
-def drag_kernel(r, h, kind):
-    """Drag kernel. kind 0: double hump (Laibe & Price 2012); kind 1: the SPH kernel W (BF05)."""
-    q = r / h
-    if kind == 0:
-        return CDRAG * q * q * w_shape(q) / (h * h * h)
-    return CNORM * w_shape(q) / (h * h * h)
-
-
 DRAG_KERNELS = {"double-hump": 0, "W": 1}
 
 
@@ -185,3 +150,27 @@ def drag_kernel_k(r, h, kind, kk):
     if kind == 1:
         return w
     return (_CD0 if kk == 0 else _CD1) * q * q * w
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_w(r, h):
+    """W(r, h) of the M4 kernel in 3D."""
+    return CNORM * w_shape(r / h) / (h * h * h)
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_f(r, h):
+    """F(r, h) = (1/r) dW/dr of M4, so that grad_a W_ab = F * (r_a - r_b). Finite at r = 0."""
+    return kernel_fk(r, h, 0)
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_dwdh(r, h):
+    """dW/dh of M4 at fixed r."""
+    return kernel_dwdhk(r, h, 0)
+
+
+@nb.njit(cache=True, inline="always")
+def drag_kernel(r, h, kind):
+    """M4 drag kernel. kind 0: double hump (Laibe & Price 2012); kind 1: the SPH kernel W (BF05)."""
+    return drag_kernel_k(r, h, kind, 0)

@@ -141,6 +141,15 @@ def min_image(d, L):
 
 
 @nb.njit(cache=True, inline="always")
+def separation(pos, i, j, box):
+    """r_i - r_j (minimum image in periodic directions) and its squared length."""
+    dx = min_image(pos[i, 0] - pos[j, 0], box[0])
+    dy = min_image(pos[i, 1] - pos[j, 1], box[1])
+    dz = min_image(pos[i, 2] - pos[j, 2], box[2])
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@nb.njit(cache=True, inline="always")
 def _box_dist2(x, lo, hi, box):
     d2 = 0.0
     for k in range(3):

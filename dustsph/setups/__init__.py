@@ -32,6 +32,16 @@ def make(problem: str, settings: list[str] | None = None):
     return snap
 
 
+def require(p: dict, positive=(), at_least: dict | None = None) -> None:
+    """Raise ValueError naming the first parameter that is not > 0 (``positive``) or below its minimum."""
+    for k, n in (at_least or {}).items():
+        if p[k] < n:
+            raise ValueError(f"{k}={p[k]} must be >= {n}")
+    for k in positive:
+        if not p[k] > 0:
+            raise ValueError(f"{k}={p[k]} must be > 0")
+
+
 def lattice(nx: int, ny: int, nz: int, dx: float, dy: float, dz: float, origin=(0.0, 0.0, 0.0)):
     """Cubic lattice of nx*ny*nz points (cell centres), as an (N,3) array."""
     import numpy as np

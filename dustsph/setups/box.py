@@ -5,7 +5,7 @@ import numpy as np
 
 from ..io import Snapshot
 from ..particles import GAS, Particles
-from . import lattice
+from . import lattice, require
 
 PARAMS = {
     "n_x": (16, "particles along each side [-]"),
@@ -20,11 +20,7 @@ PHYSICS = {"eos": "isothermal"}
 
 
 def check(p):
-    if p["n_x"] < 4:
-        raise ValueError(f"n_x={p['n_x']} must be >= 4")
-    for k in ("L", "rho", "cs"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
+    require(p, ("L", "rho", "cs"), {"n_x": 4})
 
 
 def build(p, physics):

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import units
 from ..io import Snapshot
+from . import require
 from ..particles import GAS, Particles
 
 PARAMS = {
@@ -37,11 +38,7 @@ PHYSICS = {"eos": "power-law", "gravity": True}
 
 
 def check(p):
-    if p["N_gas"] < 10:
-        raise ValueError(f"N_gas={p['N_gas']} must be >= 10")
-    for k in ("M_gas", "M_star", "R_in_au", "R_out_au", "H_over_R", "R0_au", "r_acc_au"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
+    require(p, ("M_gas", "M_star", "R_in_au", "R_out_au", "H_over_R", "R0_au", "r_acc_au"), {"N_gas": 10})
     if not p["R_in_au"] < p["R_out_au"]:
         raise ValueError(f"R_in_au={p['R_in_au']} must be smaller than R_out_au={p['R_out_au']}")
     if not p["r_acc_au"] < p["R_in_au"]:

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..io import Snapshot
 from ..particles import DUST, GAS, Particles
-from . import lattice
+from . import lattice, require
 
 PARAMS = {
     "n_x": (8, "particles of each species along x (and y, z) [-]"),
@@ -24,11 +24,7 @@ PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_
 
 
 def check(p):
-    if p["n_x"] < 4:
-        raise ValueError(f"n_x={p['n_x']} must be >= 4")
-    for k in ("L", "rho_gas", "dust_to_gas", "K", "cs"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
+    require(p, ("L", "rho_gas", "dust_to_gas", "K", "cs"), {"n_x": 4})
 
 
 def build(p, physics):

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..io import Snapshot
 from ..particles import DUST, GAS, Particles
-from . import lattice
+from . import lattice, require
 
 PARAMS = {
     "n_x": (64, "particles of each species per wavelength [-]"),
@@ -32,12 +32,7 @@ PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_
 
 
 def check(p):
-    for k in ("n_x", "n_yz"):
-        if p[k] < 4:
-            raise ValueError(f"{k}={p[k]} must be >= 4")
-    for k in ("wavelength", "rho_gas", "dust_to_gas", "K", "cs", "amplitude"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
+    require(p, ("wavelength", "rho_gas", "dust_to_gas", "K", "cs", "amplitude"), {"n_x": 4, "n_yz": 4})
 
 
 def build(p, physics):

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import units
 from ..io import Snapshot
+from . import require
 from ..particles import DUST, GAS, Particles
 from .disc import sigma0
 
@@ -35,13 +36,8 @@ PHYSICS = {"eos": "isothermal", "drag_mode": "physical", "av_all_pairs": False}
 
 
 def check(p):
-    for k in ("R0_au", "H_over_R", "M_star", "grain_density_gcc", "dust_to_gas", "z_max_H"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
-    if p["grain_size_cm"] < 0 or p["rho0_gcc"] < 0:
-        raise ValueError("grain_size_cm and rho0_gcc must be >= 0")
-    if p["n_z"] < 8 or p["n_xy"] < 4:
-        raise ValueError(f"n_z={p['n_z']} must be >= 8 and n_xy={p['n_xy']} >= 4")
+    require(p, ("R0_au", "H_over_R", "M_star", "grain_density_gcc", "dust_to_gas", "z_max_H"),
+            {"n_z": 8, "n_xy": 4, "grain_size_cm": 0.0, "rho0_gcc": 0.0})
 
 
 def build(p, physics):

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..io import Snapshot
 from ..particles import GAS, Particles
-from . import lattice
+from . import lattice, require
 
 PARAMS = {
     "n_x": (200, "particles along x in the left half [-]"),
@@ -25,12 +25,7 @@ PHYSICS = {"eos": "isothermal", "zeta": 1.0, "av_beta": 2.0, "av_all_pairs": Fal
 
 
 def check(p):
-    for k in ("n_x", "n_yz"):
-        if p[k] < 4:
-            raise ValueError(f"{k}={p[k]} must be >= 4")
-    for k in ("L", "rho_L", "rho_R", "cs"):
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
+    require(p, ("L", "rho_L", "rho_R", "cs"), {"n_x": 4, "n_yz": 4})
 
 
 def build(p, physics):
