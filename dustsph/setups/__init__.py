@@ -42,6 +42,18 @@ def require(p: dict, positive=(), at_least: dict | None = None) -> None:
             raise ValueError(f"{k}={p[k]} must be > 0")
 
 
+def two_fluid(gas_pos, dust_pos, vel, m_gas: float, m_dust: float, h: float):
+    """Particles of a gas-dust mixture: gas first, then dust, equal masses per species, one h guess."""
+    import numpy as np
+
+    from ..particles import DUST, GAS, Particles
+
+    ng, nd = len(gas_pos), len(dust_pos)
+    return Particles(np.concatenate([gas_pos, dust_pos]), vel,
+                     np.concatenate([np.full(ng, m_gas), np.full(nd, m_dust)]), np.full(ng + nd, h),
+                     np.concatenate([np.full(ng, GAS, np.int8), np.full(nd, DUST, np.int8)]), np.arange(ng + nd))
+
+
 def lattice(nx: int, ny: int, nz: int, dx: float, dy: float, dz: float, origin=(0.0, 0.0, 0.0)):
     """Cubic lattice of nx*ny*nz points (cell centres), as an (N,3) array."""
     import numpy as np

@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..io import Snapshot
-from ..particles import DUST, GAS, Particles
-from . import lattice, require
+from . import lattice, require, two_fluid
 
 PARAMS = {
     "n_x": (8, "particles of each species along x (and y, z) [-]"),
@@ -41,10 +40,8 @@ def build(p, physics):
     vel = np.zeros_like(pos)
     vel[:N, 0] = p["vg0"]
     vel[N:, 0] = p["vd0"]
-    mass = np.concatenate([np.full(N, mg), np.full(N, md)])
-    species = np.concatenate([np.full(N, GAS, np.int8), np.full(N, DUST, np.int8)])
-    h = np.full(2 * N, 1.2 * dx / 2 ** (1 / 3))
     physics.update(cs0=p["cs"], box=[L, L, L], drag_K=p["K"])
-    parts = Particles(pos, vel, mass, h, species, np.arange(2 * N))
+    # h guess for the combined number density 2/dx^3 (the h-n solve refines it)
+    parts = two_fluid(pos[:N], pos[N:], vel, mg, md, physics["hfact"] * dx / 2 ** (1 / 3))
     return Snapshot(parts, config={"setup": {"problem": "dustybox", **p}, "physics": physics},
                     grain_size_cm=0.0, grain_density_gcc=physics["grain_density_gcc"])

@@ -11,8 +11,7 @@ import math
 import numpy as np
 
 from ..io import Snapshot
-from ..particles import DUST, GAS, Particles
-from . import lattice, require
+from . import lattice, require, two_fluid
 
 PARAMS = {
     "n_x": (64, "particles of each species per wavelength [-]"),
@@ -55,10 +54,8 @@ def build(p, physics):
     vel[:, 0] = A * p["cs"] * np.sin(k * pos[:, 0])
     mg = p["rho_gas"] * lam * W * W / N
     md = p["dust_to_gas"] * mg
-    mass = np.concatenate([np.full(N, mg), np.full(N, md)])
-    species = np.concatenate([np.full(N, GAS, np.int8), np.full(N, DUST, np.int8)])
-    h = np.full(2 * N, 1.2 * dx / 2 ** (1 / 3))
     physics.update(cs0=p["cs"], box=[lam, W, W], drag_K=p["K"])
-    parts = Particles(pos, vel, mass, h, species, np.arange(2 * N))
+    # h guess for the combined number density 2/dx^3 (the h-n solve refines it)
+    parts = two_fluid(pos[:N], pos[N:], vel, mg, md, physics["hfact"] * dx / 2 ** (1 / 3))
     return Snapshot(parts, config={"setup": {"problem": "dustywave", **p}, "physics": physics},
                     grain_size_cm=0.0, grain_density_gcc=physics["grain_density_gcc"])
