@@ -13,7 +13,7 @@ import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_wk, support, wk
-from .neighbours import Tree, gather, separation
+from .neighbours import Tree, gather, group_coords, min_image, separation
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 
@@ -26,55 +26,96 @@ class HConvergenceError(RuntimeError):
         self.bad = bad
 
 
+@nb.njit(cache=True, inline="always")
+def _newton_h(rr, nc, hguess, radius, target, tol, maxit, kk, rsup):
+    """h with sum_j w(r_j / h) = hfact^3 (``target``) from the nc distances rr within ``radius``.
+    Returns (h, status): status 0 ok, 1 the root lies beyond radius / rsup (search wider), 2 not converged."""
+    hmax = radius / rsup
+    gmax = -target  # value at the largest h the search radius allows
+    for k in range(nc):
+        gmax += wk(rr[k] / hmax, kk)
+    if gmax < 0.0:
+        return hmax, 1
+    a = 0.0
+    b = hmax
+    h = min(max(hguess, 1e-3 * hmax), hmax)
+    for it in range(maxit):
+        g = -target
+        dg = 0.0
+        inv = 1.0 / h
+        for k in range(nc):
+            q = rr[k] * inv
+            if q < rsup:
+                g += wk(q, kk)
+                dg -= q * dwk(q, kk) * inv
+        if g < 0.0:
+            a = h
+        else:
+            b = h
+        if dg > 0.0:
+            hnew = h - g / dg
+            if abs(hnew - h) < tol * h:  # before the bracket test: at the root hnew may equal a or b
+                return hnew, 0
+        else:
+            hnew = 0.5 * (a + b)
+        if not (hnew > a and hnew < b):
+            hnew = 0.5 * (a + b)
+            if abs(hnew - h) < tol * h:
+                return hnew, 0
+        h = hnew
+    return h, 2
+
+
+@nb.njit(cache=True, inline="always")
+def _distances(i, cand, s, e, pos, box, radius, rr):
+    """Distances from particle i to the candidates cand[s:e] closer than radius, into rr; their count."""
+    nc = 0
+    rad2 = radius * radius
+    for k in range(s, e):
+        dx, dy, dz, r2 = separation(pos, i, cand[k], box)
+        if r2 < rad2:
+            rr[nc] = np.sqrt(r2)
+            nc += 1
+    return nc
+
+
 @nb.njit(cache=True, parallel=True)
 def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status):
-    """status: 0 ok, 1 needs a larger search radius, 2 not converged."""
+    """h of each target from its own candidate list offs[t]:offs[t+1]."""
     target = hfact * hfact * hfact
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
-        s = offs[t]
-        e = offs[t + 1]
-        rr = np.empty(e - s)  # candidate distances, computed once
-        for k in range(s, e):
-            j = nbr[k]
-            dx, dy, dz, r2 = separation(pos, i, j, box)
-            rr[k - s] = np.sqrt(r2)
-        hmax = radius[t] / rsup
-        # value at the largest h the search radius allows
-        gmax = -target
-        for k in range(e - s):
-            gmax += wk(rr[k] / hmax, kk)
-        if gmax < 0.0:
-            status[t] = 1
-            hout[t] = hmax
-            continue
-        a = 0.0
-        b = hmax
-        h = min(max(hguess[i], 1e-3 * hmax), hmax)
-        ok = False
-        for it in range(maxit):
-            g = -target
-            dg = 0.0
-            inv = 1.0 / h
-            for k in range(e - s):
-                q = rr[k] * inv
-                if q < rsup:
-                    g += wk(q, kk)
-                    dg -= q * dwk(q, kk) * inv
-            if g < 0.0:
-                a = h
-            else:
-                b = h
-            hnew = h - g / dg if dg > 0.0 else 0.5 * (a + b)
-            if not (hnew > a and hnew < b):
-                hnew = 0.5 * (a + b)
-            if abs(hnew - h) < tol * h:
-                h = hnew
-                ok = True
-                break
-            h = hnew
-        hout[t] = h
-        status[t] = 0 if ok else 2
+        rr = np.empty(offs[t + 1] - offs[t])
+        nc = _distances(i, nbr, offs[t], offs[t + 1], pos, box, radius[t], rr)
+        hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
+
+
+@nb.njit(cache=True, parallel=True)
+def _solve_h_groups(targets, gstart, coffs, cand, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout,
+                    status):
+    """h of each target from the candidates of its group (see neighbours.group_candidates)."""
+    target = hfact * hfact * hfact
+    for g in nb.prange(gstart.shape[0] - 1):
+        ncand = coffs[g + 1] - coffs[g]
+        rr = np.empty(ncand)
+        c4 = np.empty((ncand, 4))
+        group_coords(cand, coffs[g], coffs[g + 1], pos, hguess, 0.0, c4)
+        for t in range(gstart[g], gstart[g + 1]):
+            i = targets[t]
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            zi = pos[i, 2]
+            rad2 = radius[t] * radius[t]
+            nc = 0
+            for k in range(ncand):
+                dx = min_image(xi - c4[k, 0], box[0])
+                dy = min_image(yi - c4[k, 1], box[1])
+                dz = min_image(zi - c4[k, 2], box[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < rad2:
+                    rr[nc] = np.sqrt(r2)
+                    nc += 1
+            hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -152,3 +193,71 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0):
     _densities(np.ascontiguousarray(targets, dtype=np.int64), offs, nbr, pos, np.asarray(box, dtype=np.float64),
                h, mass, species, kk, rho_g, rho_d, numden, drho_dh)
     return rho_g, rho_d, numden, drho_dh
+
+
+def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0):
+    """Solve h for ``targets`` in place and return their symmetric lists (every j with r_ij < support
+    max(h_i, h_j), in tree-walk order), from one pair of tree walks per group of targets sharing a tree
+    leaf: the walks collect every j within support * SEARCH_FACTOR * max(h_i, h_j) of the group at the
+    current h (the guesses), which holds every pair of the final lists as long as no h grows by more
+    than SEARCH_FACTOR; the h-n solve runs on those candidates, then each target keeps the pairs within
+    the final supports. Particles whose h grows more (rare) go through :func:`solve_h`, and the lists are
+    then searched again.
+
+    ``tree`` must hold the current positions (its ``hmax`` is refitted here). Returns (offs, nbr) in the
+    order of ``targets``.
+    """
+    from .neighbours import group_candidates, grouped, leaf_groups, select_pairs, unsort_lists
+
+    box = np.asarray(box, dtype=np.float64)
+    targets = np.ascontiguousarray(targets, dtype=np.int64)
+    rsup = support(kk)
+    tree.refit(h)
+    order, st, gstart = leaf_groups(tree, targets)
+    radius = rsup * SEARCH_FACTOR * h[st]
+    coffs, cand = group_candidates(st, gstart, radius, rsup * SEARCH_FACTOR, *tree.arrays(), h)
+    hout = np.empty(len(st))
+    status = np.zeros(len(st), np.int8)
+    _solve_h_groups(st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status)
+    if np.any(status == 2):
+        bad = st[status == 2]
+        raise HConvergenceError(f"smoothing length did not converge for {len(bad)} particle(s) "
+                                f"(first index {bad[0]})", bad)
+    h[st] = hout
+    grow = st[status == 1]
+    if len(grow):  # h grew beyond the search radius: solve these with wider searches
+        solve_h(pos, h, box, grow, hfact, tol, maxit, tree=tree, kk=kk)
+        tree.refit(h)
+    offs_s, nbr_s = select_pairs(st, gstart, coffs, cand, pos, box, h, rsup * h[st], rsup)
+    offs, nbr = unsort_lists(order, offs_s, nbr_s)
+    if len(grow):
+        # only the growers and the targets within their (new) support can miss pairs: the growers'
+        # symmetric lists name exactly those; search their lists again and splice them in
+        go, gn = grouped(tree, h, grow, rsup * h[grow], rsup)
+        where = np.full(len(h), -1, np.int64)
+        where[targets] = np.arange(len(targets))
+        hit = np.unique(np.concatenate([grow, gn]))
+        hit = hit[where[hit] >= 0]
+        ho, hn = grouped(tree, h, hit, rsup * h[hit], rsup)
+        slot = np.full(len(targets), -1, np.int64)
+        slot[where[hit]] = np.arange(len(hit))
+        offs, nbr = _splice(offs, nbr, ho, hn, slot)
+    return offs, nbr
+
+
+@nb.njit(cache=True)
+def _splice(offs, nbr, offs_b, nbr_b, slot):
+    """CSR lists where target t takes list slot[t] of (offs_b, nbr_b) if slot[t] >= 0, else its own."""
+    nt = slot.shape[0]
+    new = np.zeros(nt + 1, np.int64)
+    for t in range(nt):
+        b = slot[t]
+        new[t + 1] = new[t] + (offs_b[b + 1] - offs_b[b] if b >= 0 else offs[t + 1] - offs[t])
+    out = np.empty(new[-1], np.int64)
+    for t in range(nt):
+        b = slot[t]
+        if b >= 0:
+            out[new[t]:new[t + 1]] = nbr_b[offs_b[b]:offs_b[b + 1]]
+        else:
+            out[new[t]:new[t + 1]] = nbr[offs[t]:offs[t + 1]]
+    return new, out

@@ -116,17 +116,47 @@ def _node_hmax(idx, start, end, left, right, h):
     return hmax
 
 
+@nb.njit(cache=True)
+def _node_boxes(idx, start, end, left, right, pos, lo, hi):
+    """Tight bounding boxes of the nodes for the current positions (same topology), bottom-up."""
+    for node in range(start.shape[0] - 1, -1, -1):
+        if left[node] < 0:
+            for k in range(3):
+                lo[node, k] = np.inf
+                hi[node, k] = -np.inf
+            for t in range(start[node], end[node]):
+                p = idx[t]
+                for k in range(3):
+                    x = pos[p, k]
+                    if x < lo[node, k]:
+                        lo[node, k] = x
+                    if x > hi[node, k]:
+                        hi[node, k] = x
+        else:
+            a = left[node]
+            b = right[node]
+            for k in range(3):
+                lo[node, k] = min(lo[a, k], lo[b, k])
+                hi[node, k] = max(hi[a, k], hi[b, k])
+
+
 class Tree:
-    """kd-tree over positions; ``refit(h)`` updates the per-node maximum h without rebuilding."""
+    """kd-tree over positions; ``refit(h)`` updates the per-node maximum h without rebuilding, and
+    ``move()`` the node boxes after the positions changed in place (the queries stay exact; only the
+    tree's balance degrades as particles move, so rebuild it from time to time)."""
 
     def __init__(self, pos: np.ndarray, h: np.ndarray, box: np.ndarray | None = None):
         self.pos = np.ascontiguousarray(pos, dtype=np.float64)
         self.box = np.zeros(3) if box is None else np.asarray(box, dtype=np.float64)
         (self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi) = _build(self.pos, LEAF)
+        self.rank = self.leaf_of = None
         self.refit(h)
 
     def refit(self, h: np.ndarray) -> None:
         self.hmax = _node_hmax(self.idx, self.start, self.end, self.left, self.right, h)
+
+    def move(self) -> None:
+        _node_boxes(self.idx, self.start, self.end, self.left, self.right, self.pos, self.lo, self.hi)
 
     def arrays(self):
         return (self.pos, self.box, self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi,
@@ -232,3 +262,245 @@ def symmetric(tree: Tree, h: np.ndarray, targets: np.ndarray, support: float = 2
     """CSR lists of all j with r_ij < support * max(h_i, h_j) for each target i (itself included)."""
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     return _query(targets, tree.pos[targets], support * h[targets], float(support), *tree.arrays(), h)
+
+
+@nb.njit(cache=True, inline="always")
+def _gap2(alo, ahi, blo, bhi, box):
+    """Squared distance between two axis-aligned boxes (minimum image along periodic axes)."""
+    d2 = 0.0
+    for k in range(3):
+        d = max(blo[k] - ahi[k], alo[k] - bhi[k], 0.0)
+        L = box[k]
+        if L > 0.0 and d > 0.0:
+            d1 = max(blo[k] - (ahi[k] + L), (alo[k] + L) - bhi[k], 0.0)
+            d3 = max(blo[k] - (ahi[k] - L), (alo[k] - L) - bhi[k], 0.0)
+            d = min(d, d1, d3)
+        d2 += d * d
+    return d2
+
+
+@nb.njit(cache=True)
+def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, fill):
+    """Candidates of a group of targets in the box [glo, ghi] with largest radius grad: every j closer to
+    the box than max(grad, mode h_j) (mode 0: grad). Returns the count; writes them when ``fill``."""
+    stack = np.empty(256, np.int64)
+    stack[0] = 0
+    sp = 1
+    cnt = 0
+    pt = np.empty(3)
+    while sp > 0:
+        sp -= 1
+        node = stack[sp]
+        rr = grad
+        if mode > 0:
+            rr = max(grad, mode * hmax[node])
+        if _gap2(glo, ghi, lo[node], hi[node], box) >= rr * rr:
+            continue
+        if left[node] < 0:
+            for t in range(start[node], end[node]):
+                j = idx[t]
+                lim = grad
+                if mode > 0:
+                    lim = max(grad, mode * h[j])
+                pt[0] = pos[j, 0]
+                pt[1] = pos[j, 1]
+                pt[2] = pos[j, 2]
+                if _gap2(glo, ghi, pt, pt, box) < lim * lim:
+                    if fill:
+                        out[cnt] = j
+                    cnt += 1
+        else:
+            stack[sp] = left[node]
+            stack[sp + 1] = right[node]
+            sp += 2
+    return cnt
+
+
+@nb.njit(cache=True, parallel=True)
+def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h):
+    """For ``targets`` sorted into groups gstart[g]:gstart[g+1] of particles close in space (one tree leaf
+    each), one tree walk per group (count, then fill) collects every j closer to the group's bounding
+    box than max(R_g, mode h_j), R_g the largest radius in the group (mode 0: R_g). Returns CSR arrays
+    (coffs over groups, cand). The walks are few, one per ~LEAF targets."""
+    ng = gstart.shape[0] - 1
+    glo = np.empty((ng, 3))
+    ghi = np.empty((ng, 3))
+    grad = np.zeros(ng)
+    ccount = np.zeros(ng + 1, np.int64)
+    dummy = np.empty(0, np.int64)
+    for g in nb.prange(ng):
+        for k in range(3):
+            glo[g, k] = np.inf
+            ghi[g, k] = -np.inf
+        for t in range(gstart[g], gstart[g + 1]):
+            i = targets[t]
+            for k in range(3):
+                glo[g, k] = min(glo[g, k], pos[i, k])
+                ghi[g, k] = max(ghi[g, k], pos[i, k])
+            grad[g] = max(grad[g], radius[t])
+        ccount[g + 1] = _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo,
+                                    hi, hmax, h, dummy, False)
+    coffs = np.cumsum(ccount)
+    cand = np.empty(coffs[-1], np.int64)
+    for g in nb.prange(ng):
+        _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
+                    cand[coffs[g]:coffs[g + 1]], True)
+    return coffs, cand
+
+
+@nb.njit(cache=True)
+def group_coords(cand, s, e, pos, h, hscale, out):
+    """Positions and hscale * h of the candidates cand[s:e] into out[:, 0:4], contiguous (so that the
+    per-target distance loops over a group's candidates vectorise)."""
+    for k in range(e - s):
+        j = cand[s + k]
+        out[k, 0] = pos[j, 0]
+        out[k, 1] = pos[j, 1]
+        out[k, 2] = pos[j, 2]
+        out[k, 3] = hscale * h[j]
+
+
+@nb.njit(cache=True, parallel=True)
+def select_pairs(targets, gstart, coffs, cand, pos, box, h, radius, mode):
+    """Per target t (sorted, in groups), the group candidates j with r_ij < max(radius[t], mode h_j), in
+    candidate order: CSR (offs, nbr) in the sorted target order. Distances are computed once (a mask)."""
+    ng = gstart.shape[0] - 1
+    moffs = np.zeros(ng + 1, np.int64)
+    for g in range(ng):
+        moffs[g + 1] = moffs[g] + (gstart[g + 1] - gstart[g]) * (coffs[g + 1] - coffs[g])
+    mask = np.empty(moffs[-1], np.bool_)
+    nt = targets.shape[0]
+    counts = np.zeros(nt + 1, np.int64)
+    for g in nb.prange(ng):
+        nc = coffs[g + 1] - coffs[g]
+        c4 = np.empty((nc, 4))
+        group_coords(cand, coffs[g], coffs[g + 1], pos, h, mode, c4)
+        for t in range(gstart[g], gstart[g + 1]):
+            i = targets[t]
+            xi = pos[i, 0]
+            yi = pos[i, 1]
+            zi = pos[i, 2]
+            ri = radius[t]
+            base = moffs[g] + (t - gstart[g]) * nc
+            c = 0
+            for k in range(nc):
+                dx = min_image(xi - c4[k, 0], box[0])
+                dy = min_image(yi - c4[k, 1], box[1])
+                dz = min_image(zi - c4[k, 2], box[2])
+                lim = max(ri, c4[k, 3])
+                ok = dx * dx + dy * dy + dz * dz < lim * lim
+                mask[base + k] = ok
+                c += ok
+            counts[t + 1] = c
+    offs = np.cumsum(counts)
+    nbr = np.empty(offs[-1], np.int64)
+    for g in nb.prange(ng):
+        nc = coffs[g + 1] - coffs[g]
+        for t in range(gstart[g], gstart[g + 1]):
+            base = moffs[g] + (t - gstart[g]) * nc
+            d = offs[t]
+            for k in range(nc):
+                if mask[base + k]:
+                    nbr[d] = cand[coffs[g] + k]
+                    d += 1
+    return offs, nbr
+
+
+@nb.njit(cache=True)
+def _leaf_rank(idx, start, end, left, n):
+    """Slot of every particle in ``idx`` (leaves are contiguous runs of it) and its leaf node."""
+    rank = np.empty(n, np.int64)
+    leaf = np.empty(n, np.int64)
+    for node in range(start.shape[0]):
+        if left[node] < 0:
+            for t in range(start[node], end[node]):
+                rank[idx[t]] = t
+                leaf[idx[t]] = node
+    return rank, leaf
+
+
+def leaf_groups(tree: Tree, targets: np.ndarray):
+    """Sort ``targets`` by their slot in the tree and split them into groups, one per leaf. Returns
+    (order, sorted targets, group starts): sorted = targets[order]."""
+    if tree.rank is None:
+        tree.rank, tree.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(tree.pos))
+    order = np.argsort(tree.rank[targets], kind="stable")
+    st = np.ascontiguousarray(targets[order])
+    gid = tree.leaf_of[st]
+    brk = np.nonzero(np.diff(gid))[0] + 1
+    gstart = np.concatenate(([0], brk, [len(st)])).astype(np.int64)
+    return order, st, gstart
+
+
+def unsort_lists(order: np.ndarray, offs_s: np.ndarray, nbr_s: np.ndarray):
+    """CSR lists computed for targets[order] back in the order of ``targets``."""
+    inv = np.empty_like(order)
+    inv[order] = np.arange(len(order))
+    offs = np.zeros(len(order) + 1, np.int64)
+    offs[1:] = np.cumsum(np.diff(offs_s)[inv])
+    return offs, _reorder(offs_s, nbr_s, offs, inv)
+
+
+def grouped(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray, mode: float):
+    """Neighbour lists of ``targets`` (in their given order) as :func:`symmetric` (mode > 0: r_ij <
+    max(radius_i, mode h_j)) or :func:`gather` (mode 0: r_ij < radius_i), with one tree walk per group
+    of targets that share a leaf. The order within each list is that of the tree walk (the same as the
+    per-particle queries give), so the lists depend only on positions and h, never on the thread count."""
+    targets = np.ascontiguousarray(targets, dtype=np.int64)
+    radius = np.ascontiguousarray(radius, dtype=np.float64)
+    order, st, gstart = leaf_groups(tree, targets)
+    rs = np.ascontiguousarray(radius[order])
+    coffs, cand = group_candidates(st, gstart, rs, float(mode), *tree.arrays(), h)
+    offs_s, nbr_s = select_pairs(st, gstart, coffs, cand, tree.pos, tree.box, h, rs, float(mode))
+    return unsort_lists(order, offs_s, nbr_s)
+
+
+@nb.njit(cache=True, parallel=True)
+def _reorder(offs_s, nbr_s, offs, inv):
+    out = np.empty(offs[-1], np.int64)
+    for t in nb.prange(inv.shape[0]):
+        s = offs_s[inv[t]]
+        d = offs[t]
+        for k in range(offs[t + 1] - offs[t]):
+            out[d + k] = nbr_s[s + k]
+    return out
+
+
+@nb.njit(cache=True)
+def _spread3(v):
+    """Spread the low 21 bits of v to every third bit (Morton interleave)."""
+    v &= 0x1FFFFF
+    v = (v | (v << 32)) & 0x1F00000000FFFF
+    v = (v | (v << 16)) & 0x1F0000FF0000FF
+    v = (v | (v << 8)) & 0x100F00F00F00F00F
+    v = (v | (v << 4)) & 0x10C30C30C30C30C3
+    v = (v | (v << 2)) & 0x1249249249249249
+    return v
+
+
+@nb.njit(cache=True, parallel=True)
+def _morton_keys(pos):
+    n = pos.shape[0]
+    lo = np.empty(3)
+    scale = np.empty(3)
+    for k in range(3):
+        a = pos[:, k].min()
+        b = pos[:, k].max()
+        lo[k] = a
+        scale[k] = (2.0**21 - 1.0) / (b - a) if b > a else 0.0
+    keys = np.empty(n, np.int64)
+    for i in nb.prange(n):
+        kx = np.int64((pos[i, 0] - lo[0]) * scale[0])
+        ky = np.int64((pos[i, 1] - lo[1]) * scale[1])
+        kz = np.int64((pos[i, 2] - lo[2]) * scale[2])
+        keys[i] = (_spread3(kx) << 2) | (_spread3(ky) << 1) | _spread3(kz)
+    return keys
+
+
+def spatial_order(pos: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """The permutation that puts particles in Morton (Z-curve) order, ties broken by id: particles close in
+    space become close in memory, so the pair loops read their neighbours from cache. It depends only on
+    the set of (position, id), so sorting twice changes nothing (a resumed run sorts as the original)."""
+    if len(ids) < 2:
+        return np.arange(len(ids))
+    return np.lexsort((ids, _morton_keys(np.ascontiguousarray(pos))))

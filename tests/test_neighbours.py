@@ -64,3 +64,55 @@ def test_neighbours_match_ckdtree(periodic, kind):
         exp[a].add(b)
         exp[b].add(a)
     assert got == exp
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("kind", ["box", "disc"])
+def test_grouped_queries_equal_per_particle_walks(periodic, kind):
+    """The grouped walks (one per tree leaf) give the per-particle lists exactly, in the same order, for all
+    particles and for a random active subset (block steps), and after the particles moved (tree.move)."""
+    from dustsph.neighbours import grouped
+
+    if kind == "disc" and periodic:
+        pytest.skip("discs are not periodic")
+    rng = np.random.default_rng(5)
+    if kind == "box":
+        n = 3000
+        pos = rng.uniform(-0.5, 0.5, (n, 3))
+        h = rng.uniform(0.03, 0.09, n)
+        box = np.ones(3) if periodic else np.zeros(3)
+    else:
+        n = 4000
+        pos, h = _disc_points(n, rng)
+        box = np.zeros(3)
+    tree = Tree(pos, h, box)
+    for step in range(2):
+        for targets in (np.arange(n), np.sort(rng.choice(n, 300, replace=False))[::-1].copy()):
+            for mode in (0.0, 2.0):
+                o1, n1 = grouped(tree, h, targets, 2 * h[targets], mode)
+                o2, n2 = (symmetric(tree, h, targets) if mode else gather(tree, h, targets, 2 * h[targets]))
+                assert np.array_equal(o1, o2) and np.array_equal(n1, n2)
+        pos += rng.normal(0, 0.02, pos.shape)  # move in place, keep the topology
+        if periodic:
+            pos -= np.floor(pos + 0.5)
+        tree.move()
+
+
+def test_neighbours_and_h_matches_two_step_solve():
+    """One-walk h solve + lists (density.neighbours_and_h) against solve_h followed by symmetric()."""
+    from dustsph.density import neighbours_and_h, solve_h
+
+    rng = np.random.default_rng(8)
+    pos, h0 = _disc_points(3000, rng)
+    box = np.zeros(3)
+    for scale in (1.0, 1.3, 0.7):  # 0.7: guesses too small, h grows beyond the search factor (fallback)
+        ha = h0 * scale
+        hb = ha.copy()
+        tree = Tree(pos, ha, box)
+        targets = np.arange(len(pos))
+        offs, nbr = neighbours_and_h(tree, pos, ha, box, targets, 1.2, 1e-10)
+        t2 = solve_h(pos, hb, box, targets, 1.2, 1e-10)
+        t2.refit(hb)
+        o2, n2 = symmetric(t2, hb, targets)
+        np.testing.assert_allclose(ha, hb, rtol=1e-8)
+        assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
