@@ -135,8 +135,14 @@ def _cmd_info(args):
 
 
 def _cmd_bench(args):
-    from .bench import main as bench_main
+    if args.problem == "disc":
+        from .bench_disc import main as bench_main
 
+        args.threads = args.threads or "2"
+    else:
+        from .bench import main as bench_main
+
+        args.threads = args.threads or "1,2"
     bench_main(args)
 
 
@@ -193,11 +199,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", action="store_true", help="print the full stored configuration")
     s.set_defaults(func=_cmd_info)
 
-    s = sub.add_parser("bench", help="benchmark the SPH phases")
+    s = sub.add_parser("bench", help="benchmark the SPH phases (core) or the time to solution on BF05's disc (disc)",
+                       description="core: phase timings per step for a box and a disc, 1 and 2 threads. disc: the "
+                       "production-code reference configuration (25 000 gas + 25 000 dust, 1 mm), R_in = 5 au "
+                       "for 100 yr and R_in = 0.5 au for a few years, from the set-up.")
     s.add_argument("problem", nargs="?", default="core", choices=["core", "disc"])
-    s.add_argument("--sizes", default="25000,160000")
-    s.add_argument("--threads", default="1,2")
-    s.add_argument("--steps", type=int, default=3)
+    s.add_argument("--sizes", default="25000,160000", help="core: particle numbers")
+    s.add_argument("--threads", default=None, help="comma-separated thread counts (core: 1,2; disc: 2)")
+    s.add_argument("--steps", type=int, default=3, help="core: steps per case")
+    s.add_argument("--r-in", default="5,0.5", help="disc: inner radii [au]")
+    s.add_argument("--years", type=float, default=100.0, help="disc: simulated years for R_in >= 1 au")
+    s.add_argument("--years-inner", type=float, default=10.0, help="disc: simulated years for R_in < 1 au")
+    s.add_argument("--n-gas", type=int, default=25000, help="disc: gas particles (as many dust)")
+    s.add_argument("--time-stepping", default="block", choices=["block", "global"], help="disc: step scheme")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 

@@ -36,7 +36,10 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "courant": (0.4, "dt = courant * min h / (c + 0.6 (zeta c + beta mu)) (BF05: 0.4) [-]"),
     "force_factor": (0.25, "dt <= force_factor sqrt(h / |a_hydro|) [-]"),
     "dt_max": (0.0, "largest step [code time], 0 = none"),
+    "dt_orbit": (0.0, "with gravity: dt <= dt_orbit / Omega(r) [-], 0 = none (BF05: none)"),
     "dt_fixed": (0.0, "fixed step [code time] for tests, 0 = adaptive"),
+    "time_stepping": ("block", "'block': individual steps dt_max / 2^bin per particle (Saitoh & Makino limiter); "
+                      "'global': one step for all (BF05)"),
     "box": ([0.0, 0.0, 0.0], "periodic box lengths per axis [code length], 0 = open"),
     "drag_scheme": ("implicit", "drag integration: 'implicit' (backward Euler) or 'explicit'"),
     "backreaction": (False, "drag of dust on gas on/off (BF05: off)"),
@@ -62,6 +65,7 @@ CHOICES = {
     "drag_kernel": ("double-hump", "W"),
     "gravity_integrator": ("kepler", "leapfrog"),
     "kernel": ("M4", "M6"),
+    "time_stepping": ("block", "global"),
 }
 
 
@@ -134,7 +138,7 @@ def check_physics(physics: dict) -> None:
               "force_factor", "sigma_H2_cm2", "drag_substep_factor", "explicit_drag_factor", "R0"):
         if not float(physics[k]) > 0:
             raise ValueError(f"{k}={physics[k]!r} must be > 0")
-    for k in ("damping", "omega_z", "zeta", "av_beta", "r_acc", "r_escape", "dt_max", "dt_fixed", "q", "grain_size_cm",
+    for k in ("damping", "omega_z", "zeta", "av_beta", "r_acc", "r_escape", "dt_max", "dt_orbit", "dt_fixed", "q", "grain_size_cm",
               "drag_substeps"):
         if float(physics[k]) < 0:
             raise ValueError(f"{k}={physics[k]!r} must be >= 0")

@@ -21,7 +21,9 @@ c_ij / m_j is symmetric, so with backreaction every pair exchanges equal and opp
 Normalisation (``drag_normalise``, default on; our addition): on a lattice the discrete sum gives a uniform
 mixture the rate S / t_s with S = sum_j (m_j/rho_j) D_ij != 1 (measured: W 0.65 and double hump 0.97 with dust
 on top of gas, 0.995 and 1.008 body-centred). Dividing each pair coefficient by (S_i + S_j) / 2 keeps the pair
-symmetry (momentum conservation) and makes the rate exact for any isotropic arrangement.
+symmetry (momentum conservation) and makes the rate exact for any isotropic arrangement. Without backreaction
+only the dust rows are used and each is divided by its own S_i: the dust rate is then exact also where the
+dust is sparse (tracers), where S_gas (a sum over few dust neighbours) is far from 1.
 
 Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
@@ -133,8 +135,8 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             hbar = 0.5 * (h[i] + h[j])
             dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
             c = 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
-            if norm[0] >= 0.0:
-                c /= 0.5 * (norm[i] + norm[j])
+            if norm[0] >= 0.0:  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
+                c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
             coef[k] = c
             tr += c
         trace[i] = tr
@@ -164,12 +166,17 @@ def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout):
-    """Backward-Euler drag for dust targets with given gas velocities (no backreaction), over ``nsub``
-    substeps of tau/nsub; the gas velocity of each partner moves as v_j + s a_j during the kick."""
-    dt = tau / nsub
+def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, acc, tau, nsub, vout):
+    """Backward-Euler drag for the ``targets`` (dust; for gas, whose rows hold no drag without backreaction,
+    a plain kick) with given gas velocities, over nsub[t] substeps of tau[t] / nsub[t]. ``rows[t]`` is the
+    target's row in the CSR lists. During the kick a partner's velocity moves as
+    vbase_j - shift[t] a_j + s a_j (s from 0 to tau[t]): vbase = vel, shift = 0 for a global step; with
+    block steps vbase is the partners' predicted velocity at the current time and shift = tau for the
+    closing half kick (the partner's velocity then reaches its value at the current time at the end)."""
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
+        row = rows[t]
+        dt = tau[t] / nsub[t]
         m00 = 0.0
         m01 = 0.0
         m02 = 0.0
@@ -178,7 +185,7 @@ def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout)
         m22 = 0.0
         b0 = np.zeros(3)
         ba = np.zeros(3)
-        for k in range(offs[t], offs[t + 1]):
+        for k in range(offs[row], offs[row + 1]):
             c = coef[k]
             if c == 0.0:
                 continue
@@ -193,7 +200,9 @@ def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout)
             m11 += cy * dy
             m12 += cy * dz
             m22 += cz * dz
-            pv = vel[j, 0] * dx + vel[j, 1] * dy + vel[j, 2] * dz
+            sh = shift[t]
+            pv = ((vbase[j, 0] - sh * acc[j, 0]) * dx + (vbase[j, 1] - sh * acc[j, 1]) * dy
+                  + (vbase[j, 2] - sh * acc[j, 2]) * dz)
             pa = acc[j, 0] * dx + acc[j, 1] * dy + acc[j, 2] * dz
             b0[0] += cx * pv
             b0[1] += cy * pv
@@ -216,7 +225,7 @@ def implicit_dust(targets, offs, nbr, pos, box, coef, vel, acc, tau, nsub, vout)
         c12 = a01 * a02 - a00 * a12
         c22 = a00 * a11 - a01 * a01
         det = a00 * c00 + a01 * c01 + a02 * c02
-        for sub in range(nsub):
+        for sub in range(nsub[t]):
             f = (sub + 1) * dt
             r0 = v[0] + dt * acc[i, 0] + dt * (b0[0] + f * ba[0])
             r1 = v[1] + dt * acc[i, 1] + dt * (b0[1] + f * ba[1])
@@ -258,3 +267,51 @@ def implicit_coupled(targets, offs, nbr, pos, box, coef, mass, vstar, dt, rtol=1
         it += 1
     apply_operator(targets, offs, nbr, pos, box, coef, x, lv)
     return vstar - dt * lv, it
+
+
+def implicit_coupled_block(targets, offs, nbr, pos, box, coef, mass, vstar, vfixed, tau, rtol=1e-12,
+                           maxiter=500):
+    """Backward-Euler drag with backreaction for the active ``targets`` only (block steps), each over its own
+    tau_t; the inactive partners are held at their velocities ``vfixed``. With D = diag(m / tau) the system
+    (D + m L) v = D v* is symmetric positive definite in the active unknowns (m_i c_ij is symmetric), so
+    conjugate gradients solve it; the result is applied as v_i = v*_i - tau_i (L v)_i. Returns the new
+    velocities of all particles (only the targets change) and the CG iteration count."""
+    n = len(mass)
+    act = np.zeros(n, bool)
+    act[targets] = True
+    w = np.zeros(n)
+    w[targets] = mass[targets] / tau
+    mt = mass[targets][:, None]
+
+    def op(u):  # (D + m L) u on the targets, u zero on inactive particles
+        lv = np.zeros((n, 3))
+        apply_operator(targets, offs, nbr, pos, box, coef, u, lv)
+        return w[targets][:, None] * u[targets] + mt * lv[targets]
+
+    fixed = np.where(act[:, None], 0.0, vfixed)
+    lf = np.zeros((n, 3))
+    apply_operator(targets, offs, nbr, pos, box, coef, fixed, lf)  # = -sum_j c rr . v_j over inactive j
+    b = w[targets][:, None] * vstar[targets] - mt * lf[targets]
+    x = np.zeros((n, 3))
+    x[targets] = vstar[targets]
+    r = b - op(x)
+    pdir = np.zeros((n, 3))
+    pdir[targets] = r
+    rr = float(np.sum(r * r))
+    ref = float(np.sum(b * b)) + 1e-300
+    it = 0
+    while rr > rtol * rtol * ref and it < maxiter:
+        ap = op(pdir)
+        alpha = rr / float(np.sum(pdir[targets] * ap))
+        x[targets] += alpha * pdir[targets]
+        r -= alpha * ap
+        rr_new = float(np.sum(r * r))
+        pdir[targets] = r + (rr_new / rr) * pdir[targets]
+        rr = rr_new
+        it += 1
+    full = np.where(act[:, None], x, vfixed)
+    lv = np.zeros((n, 3))
+    apply_operator(targets, offs, nbr, pos, box, coef, full, lv)
+    out = vstar.copy()
+    out[targets] = vstar[targets] - tau[:, None] * lv[targets]
+    return out, it

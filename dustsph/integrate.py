@@ -17,20 +17,56 @@ import sys
 import time as _time
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 
 from . import __version__, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
-from .density import HConvergenceError, compute_densities, solve_h
-from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_dust, kernel_sums,
-                   lambda_rho_code, pair_coefficients)
+from .density import HConvergenceError, compute_densities, neighbours_and_h
+from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_coupled_block,
+                   implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed
 from .forces import hydro_accel
 from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
 from .kernel import drag_kernel_code, kernel_code, support
-from .neighbours import symmetric
+from .neighbours import Tree, spatial_order
 from .particles import DUST, GAS
+
+
+MAX_BIN = 30  # ticks per block-step cycle: 2^MAX_BIN
+MAX_SPAN = 20  # a cycle spans at most 2^MAX_SPAN of the smallest steps
+
+
+@nb.njit(cache=True)
+def limit_bins(targets, offs, nbr, bins, b):
+    """Saitoh & Makino: the new bin b[t] of each target is raised to at least max_j bins[j] - 1 over its
+    neighbours (other targets with their new bins). Serial, so independent of the thread count."""
+    nb_ = bins.copy()
+    for t in range(targets.shape[0]):
+        nb_[targets[t]] = b[t]
+    out = b.copy()
+    for t in range(targets.shape[0]):
+        m = out[t]
+        for k in range(offs[t], offs[t + 1]):
+            bj = nb_[nbr[k]] - 1
+            if bj > m:
+                m = bj
+        out[t] = m
+    return out
+
+
+@nb.njit(cache=True)
+def wake_bins(targets, offs, nbr, bins, n):
+    """Smallest bin each particle may have next to the (new) bins of the active targets: max(b_i) - 1."""
+    need = np.full(n, -1, np.int64)
+    for t in range(targets.shape[0]):
+        bi = bins[targets[t]] - 1
+        for k in range(offs[t], offs[t + 1]):
+            j = nbr[k]
+            if bi > need[j]:
+                need[j] = bi
+    return need
 
 
 class SimulationError(RuntimeError):
@@ -67,7 +103,9 @@ class Simulation:
         eos_code(phys["eos"])
         self.regime_counts = np.zeros(len(REGIME_NAMES), np.int64)
         self.stats = {"drag_substeps": 0, "cg_iterations": 0, "grav_substeps_max": 0, "grav_substeps_mean": 0.0}
-        self.timers = {"neighbours": 0.0, "density": 0.0, "forces": 0.0, "drag": 0.0, "gravity": 0.0}
+        self.timers = {"neighbours+h": 0.0, "density": 0.0, "forces": 0.0, "drag": 0.0, "gravity": 0.0,
+                       "kicks+bins": 0.0}
+        self.updates = 0  # particle updates: particles receiving new densities and forces
         extra = snap.extra or {}
         if "h_guess" in extra and len(extra["h_guess"]) == self.p.n:
             self.p.h[:] = extra["h_guess"]
@@ -77,17 +115,36 @@ class Simulation:
         self.evaluate(vpred)
 
     # ------------------------------------------------------------------ evaluation
-    def evaluate(self, vpred: np.ndarray) -> None:
-        """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions."""
+    BLOCK_STATE = ("bins", "tick0", "tick1")
+    PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred")
+
+    def evaluate(self, vpred: np.ndarray, targets: np.ndarray | None = None, tree: Tree | None = None) -> None:
+        """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions, for
+        every particle (``targets`` None) or for the active ``targets`` only (block steps: the other
+        particles keep their h, densities and accelerations, and enter the sums with those values and
+        their predicted velocities ``vpred``)."""
         p = self.p
         ph = self.phys
         n = p.n
-        self.h_guess = p.h.copy()
-        self.vel_pred = np.array(vpred, dtype=np.float64, copy=True)
-        targets = np.arange(n, dtype=np.int64)
+        full = targets is None
+        if full:
+            vpred = self._sort(vpred)
+            p = self.p
+            targets = np.arange(n, dtype=np.int64)
+            self.h_guess = p.h.copy()
+            self.vel_pred = np.array(vpred, dtype=np.float64, copy=True)
+            self.acc = np.zeros((n, 3))
+            self.vsig = np.zeros(n)
+            self.trace = np.zeros(n)
+            self.kernel_sum = np.zeros(n)
+            self.rho_gas_at = np.zeros(n)
+            self.rho_dust_at = np.zeros(n)
         t0 = _time.perf_counter()
+        if tree is None:
+            tree = Tree(p.pos, p.h, self.box)
         try:
-            tree = solve_h(p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"], kk=self.kk)
+            self.offs, self.nbr = neighbours_and_h(tree, p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"],
+                                                   kk=self.kk)
         except HConvergenceError as e:
             raise SimulationError(f"t={self.time:.6g}: {e}") from None
         t1 = _time.perf_counter()
@@ -97,42 +154,35 @@ class Simulation:
             if np.any(reach >= 0.5 * self.box[per]):
                 raise SimulationError(f"t={self.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
                                       f"{self.box.tolist()}: use a larger box (more particles across) or a smaller hfact")
-        tree.refit(p.h)
-        self.offs, self.nbr = symmetric(tree, p.h, targets, support(self.kk))
-        t2 = _time.perf_counter()
         rho_g, rho_d, numden, drho_dh = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets,
                                                           self.offs, self.nbr, self.kk)
         gas = p.species == GAS
-        self.rho_gas_at = rho_g
-        self.rho_dust_at = rho_d
-        p.rho[:] = np.where(gas, rho_g, rho_d)
-        omega = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)
+        self.rho_gas_at[targets] = rho_g[targets]
+        self.rho_dust_at[targets] = rho_d[targets]
+        p.rho[targets] = np.where(gas[targets], rho_g[targets], rho_d[targets])
+        omega = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)  # used at targets only
         cs = sound_speed(p.pos, ph)
         self.cs = cs
-        pres = np.where(gas, cs * cs * rho_g, 0.0)
-        theta = np.where(gas, 1.0 - rho_d / self.rho_int, 1.0)
+        pres = np.where(gas, cs * cs * self.rho_gas_at, 0.0)
+        theta = np.where(gas, 1.0 - self.rho_dust_at / self.rho_int, 1.0)
         t3 = _time.perf_counter()
-        acc = np.zeros((n, 3))
-        vsig = np.zeros(n)
-        hydro_accel(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species, self.box, p.rho,
+        hydro_accel(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species, self.box, p.rho,
                     pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
-                    bool(ph["gradh"]), omega, self.kk, acc, vsig)
+                    bool(ph["gradh"]), omega, self.kk, self.acc, self.vsig)
         if ph["omega_z"] > 0:
-            acc[:, 2] -= ph["omega_z"] ** 2 * p.pos[:, 2]
+            self.acc[targets, 2] -= ph["omega_z"] ** 2 * p.pos[targets, 2]
         t4 = _time.perf_counter()
         self.has_drag = bool(np.any(~gas)) and bool(np.any(gas))
         self.coef = None
-        self.trace = np.zeros(n)
         if self.has_drag:
             self.coef = np.zeros(len(self.nbr))
-            regimes = np.zeros((n, len(REGIME_NAMES)), np.int64)
+            regimes = np.zeros((len(targets), len(REGIME_NAMES)), np.int64)
             norm = np.full(1, -1.0)
             if ph["drag_normalise"]:
-                norm = np.zeros(n)
                 kernel_sums(targets, self.offs, self.nbr, p.pos, p.mass, p.h, p.species, self.box, p.rho,
-                            self.drag_kernel, self.kk, norm)
-                self.kernel_sum = norm
-            pair_coefficients(targets, self.offs, self.nbr, p.pos, self.vel_pred, p.mass, p.h, p.species,
+                            self.drag_kernel, self.kk, self.kernel_sum)
+                norm = self.kernel_sum
+            pair_coefficients(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species,
                               self.box, p.rho, cs, self.drag_mode, self.s_code, self.rho_int, self.lam_rho,
                               ph["drag_K"], ph["drag_ts"], self.drag_kernel, self.kk, bool(ph["backreaction"]),
                               norm, self.coef, regimes, self.trace)
@@ -140,47 +190,79 @@ class Simulation:
             self.regime_counts += self.last_regimes
             if ph["drag_scheme"] == "explicit":
                 lv = np.zeros((n, 3))
-                apply_operator(targets, self.offs, self.nbr, p.pos, self.box, self.coef, self.vel_pred, lv)
-                acc -= lv
+                apply_operator(targets, self.offs, self.nbr, p.pos, self.box, self.coef, vpred, lv)
+                self.acc[targets] -= lv[targets]
         t5 = _time.perf_counter()
-        self.acc = acc
-        self.vsig = vsig
-        self.timers["density"] += t1 - t0 + t3 - t2
-        self.timers["neighbours"] += t2 - t1
+        self.updates += len(targets)
+        self.timers["neighbours+h"] += t1 - t0
+        self.timers["density"] += t3 - t1
         self.timers["forces"] += t4 - t3
         self.timers["drag"] += t5 - t4
-        self._check_finite("evaluation")
+        self._check_finite("evaluation", targets)
 
-    def _check_finite(self, where: str) -> None:
+    def _sort(self, vpred: np.ndarray) -> np.ndarray:
+        """Put the particles in spatial (Morton) order; returns vpred in the new order. Only at full
+        evaluations, where every per-particle quantity but the state is recomputed."""
+        p = self.p
+        perm = spatial_order(p.pos, p.ids)
+        if np.array_equal(perm, np.arange(p.n)):
+            return vpred
+        self.p = self.snap.particles = p.select(perm)
+        for name in self.BLOCK_STATE:
+            arr = getattr(self, name, None)
+            if isinstance(arr, np.ndarray) and len(arr) == len(perm):
+                setattr(self, name, arr[perm])
+        return np.ascontiguousarray(vpred[perm])
+
+    def _check_finite(self, where: str, targets=None) -> None:
         p = self.p
         for name, arr in (("position", p.pos), ("velocity", p.vel), ("smoothing_length", p.h),
                           ("density", p.rho), ("acceleration", self.acc)):
-            ok = np.isfinite(arr).reshape(len(arr), -1).all(axis=1)
+            sub = arr if targets is None else arr[targets]
+            if not len(sub):
+                continue
+            ok = np.isfinite(sub).reshape(len(sub), -1).all(axis=1)
             if not ok.all():
-                i = int(np.argmin(ok))
+                i = int(np.argmin(ok)) if targets is None else int(targets[np.argmin(ok)])
                 raise SimulationError(f"t={self.time:.6g} step {self.nstep}: {name} of particle id "
                                       f"{int(p.ids[i])} is not finite after {where}")
 
     # ------------------------------------------------------------------ step size
+    def particle_timesteps(self, idx=None) -> np.ndarray:
+        """Step limits of each particle (or of ``idx``): Courant h / (c + 0.6 (zeta c + beta mu_max)), force
+        sqrt(h / |a|), explicit drag (the implicit scheme sets no limit), and dt_max."""
+        ph = self.phys
+        p = self.p
+        sl = slice(None) if idx is None else idx
+        if ph["dt_fixed"] > 0:
+            return np.full(p.n if idx is None else len(idx), float(ph["dt_fixed"]))
+        cs = self.cs[sl]
+        sig = cs + 0.6 * (ph["zeta"] * cs + ph["av_beta"] * self.vsig[sl])
+        dt = ph["courant"] * (p.h[sl] / sig)
+        a = self.acc[sl]
+        amag = np.sqrt(np.einsum("ij,ij->i", a, a))
+        with np.errstate(divide="ignore"):
+            dt = np.minimum(dt, ph["force_factor"] * np.sqrt(p.h[sl] / amag))
+            if self.has_drag and ph["drag_scheme"] == "explicit":
+                fac = 2.0 if ph["backreaction"] else 1.0
+                dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / (fac * self.trace[sl]))
+        if ph["gravity"] and ph["dt_orbit"] > 0:  # resolve the orbit: the drag-drift split needs Omega dt < 1
+            r = np.sqrt(np.einsum("ij,ij->i", p.pos[sl], p.pos[sl]))
+            dt = np.minimum(dt, ph["dt_orbit"] * np.sqrt(r**3 / ph["M_star"]))
+        if ph["dt_max"] > 0:
+            dt = np.minimum(dt, ph["dt_max"])
+        return dt
+
     def timestep(self) -> float:
+        """The global step (BF05): the smallest particle limit, or the largest block step (time_stepping
+        block: the cycle length, cut to dt_max)."""
         ph = self.phys
         if ph["dt_fixed"] > 0:
             return float(ph["dt_fixed"])
-        p = self.p
-        sig = self.cs + 0.6 * (ph["zeta"] * self.cs + ph["av_beta"] * self.vsig)
-        dt = ph["courant"] * float(np.min(p.h / sig))
-        amag = np.sqrt(np.einsum("ij,ij->i", self.acc, self.acc))
-        with np.errstate(divide="ignore"):
-            dtf = ph["force_factor"] * np.sqrt(p.h / amag)
-        dt = min(dt, float(np.min(dtf)))
-        if self.has_drag and ph["drag_scheme"] == "explicit":
-            tr = float(np.max(self.trace))
-            if tr > 0:
-                fac = 2.0 if ph["backreaction"] else 1.0
-                dt = min(dt, ph["explicit_drag_factor"] * 3.0 / (fac * tr))
-        if ph["dt_max"] > 0:
-            dt = min(dt, ph["dt_max"])
-        return dt
+        dt = self.particle_timesteps()
+        if ph["time_stepping"] == "block":
+            return float(min(dt.max(), dt.min() * 2.0**MAX_SPAN))
+        return float(dt.min())
 
     def ts_min(self) -> float:
         """Smallest effective stopping time 3 / trace(M) over dust particles."""
@@ -204,8 +286,8 @@ class Simulation:
         targets = np.arange(p.n, dtype=np.int64)
         if not ph["backreaction"]:
             vout = np.empty_like(p.vel)
-            implicit_dust(targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, self.acc, tau, nsub,
-                          vout)
+            implicit_dust(targets, targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, p.vel,
+                          np.zeros(p.n), self.acc, np.full(p.n, tau), np.full(p.n, nsub, np.int64), vout)
             p.vel[:] = vout
         else:
             d = tau / nsub
@@ -257,11 +339,203 @@ class Simulation:
             s.escaped_count[code] += int(e.sum())
         keep = ~lost
         self.p = s.particles = p.select(keep)
-        self.acc = self.acc[keep]
+        for name in self.PER_PARTICLE + self.BLOCK_STATE:
+            arr = getattr(self, name, None)
+            if isinstance(arr, np.ndarray) and len(arr) == len(keep):
+                setattr(self, name, arr[keep])
+        self.cs = self.cs[keep]
+        self.lost_since_tree = True
         if self.p.n == 0:
             raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
 
     def advance(self, dt: float) -> None:
+        """One step of length dt: a global kick-drift-kick step, or with time_stepping = block a cycle of
+        individual block steps that ends with every particle synchronised at t + dt."""
+        if self.phys["time_stepping"] == "block":
+            self.advance_block(dt)
+        else:
+            self.advance_global(dt)
+
+    # ------------------------------------------------------------------ block steps
+    def _bins(self, dt: np.ndarray, DT: float) -> np.ndarray:
+        """Smallest bin b with DT / 2^b <= dt."""
+        with np.errstate(divide="ignore"):
+            b = np.ceil(np.log2(DT / dt) - 1e-12)
+        b = np.maximum(b, 0)
+        if b.size and b.max() > MAX_BIN:
+            i = int(np.argmax(b))
+            raise SimulationError(f"t={self.time:.6g}: particle needs a step {dt[i]:.3g} below DT / 2^{MAX_BIN} "
+                                  f"(DT = {DT:.3g}); set dt_max to shorten the cycle")
+        return b.astype(np.int64)
+
+    def _kick_block(self, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closing: bool) -> None:
+        """Half kicks of the active ``targets`` (rows of the current lists) by tau[t] each. ``vT``: every
+        particle's velocity at the current time (predicted for the inactive ones), which the drag partners
+        take during the kick (see drag.implicit_dust)."""
+        p = self.p
+        ph = self.phys
+        t0 = _time.perf_counter()
+        if not self.has_drag or ph["drag_scheme"] == "explicit":
+            p.vel[targets] += tau[:, None] * self.acc[targets]
+        elif not ph["backreaction"]:
+            nsub = self._drag_substeps(targets, tau)
+            vout = np.empty_like(p.vel)
+            rows = np.arange(len(targets), dtype=np.int64)
+            implicit_dust(targets, rows, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, vT,
+                          tau if closing else np.zeros(len(targets)), self.acc, tau, nsub, vout)
+            p.vel[targets] = vout[targets]
+        else:
+            nsub = int(self._drag_substeps(targets, tau).max()) if len(targets) else 1
+            d = tau / nsub
+            for k in range(nsub):
+                vstar = p.vel.copy()
+                vstar[targets] += d[:, None] * self.acc[targets]
+                # inactive partners: their velocity at the current time, moving with their acceleration
+                s = (k + 1 - (nsub if closing else 0)) * d.max()
+                vfix = vT + s * self.acc
+                vnew, it = implicit_coupled_block(targets, self.offs, self.nbr, p.pos, self.box, self.coef,
+                                                  p.mass, vstar, vfix, d)
+                self.stats["cg_iterations"] = it
+                p.vel[targets] = vnew[targets]
+        self.timers["drag"] += _time.perf_counter() - t0
+
+    def _drag_substeps(self, targets: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        ph = self.phys
+        if int(ph["drag_substeps"]) > 0:
+            return np.full(len(targets), int(ph["drag_substeps"]), np.int64)
+        tr = self.trace[targets]
+        with np.errstate(divide="ignore"):
+            ts = np.where(tr > 0, 3.0 / tr, np.inf)
+            n = np.ceil(tau / (ph["drag_substep_factor"] * ts))
+        n = np.clip(np.nan_to_num(n, nan=1.0, posinf=float(ph["drag_max_substeps"])), 1, ph["drag_max_substeps"])
+        self.stats["drag_substeps"] = int(n.max()) if len(n) else 0
+        return n.astype(np.int64)
+
+    def _predicted(self, T: int, dtick: float) -> np.ndarray:
+        """Velocities at tick T: v + a (T - t_mid) for particles in the middle of their step."""
+        tmid = 0.5 * (self.tick0 + self.tick1)
+        return self.p.vel + self.acc * ((T - tmid) * dtick)[:, None]
+
+    def advance_block(self, DT: float) -> None:
+        """One cycle of length DT with individual block steps DT / 2^bin (integer ticks, 2^MAX_BIN per cycle).
+
+        At the cycle start every particle is synchronised; each gets the bin of its own limits
+        (:meth:`particle_timesteps`), raised so that no particle is more than one bin above a neighbour
+        (Saitoh & Makino 2009), and an opening half kick. Then, repeatedly: everyone drifts to the next step
+        end; the particles ending a step there (the active ones) get new h, densities and forces from
+        neighbour lists built for them alone (the others enter with their last h, densities and
+        accelerations and their predicted velocities); their closing half kick; their new bins (a bin may
+        only fall where the tick is aligned with the larger step); a neighbour more than one bin below an
+        active particle is woken (its step is cut at the next aligned tick and its opening kick corrected);
+        and their opening half kick. Drag is implicit in the kicks, so it never limits a step. The tree is
+        moved in place on every substep and rebuilt after N particle updates, and at the cycle end, where
+        the last evaluation is a full one (as in a global step, so a run resumes bitwise at a snapshot).
+        """
+        ph = self.phys
+        top = 1 << MAX_BIN
+        dtick = DT / top
+        t_start = self.time
+        tk0 = _time.perf_counter()
+        dt = self.particle_timesteps()
+        bins = self._bins(dt, DT)
+        bins = self._limit(np.arange(self.p.n, dtype=np.int64), np.zeros(self.p.n, np.int64), bins)
+        self.bins = bins
+        self.tick0 = np.zeros(self.p.n, np.int64)
+        self.tick1 = top >> bins
+        active = np.arange(self.p.n, dtype=np.int64)
+        self._kick_block(active, 0.5 * (self.tick1 - self.tick0) * dtick, self.p.vel.copy(), closing=False)
+        self.timers["kicks+bins"] += _time.perf_counter() - tk0
+        self.nsub_last = 0
+        T = 0
+        tree = None
+        since_build = 0
+        while True:
+            Tn = int(self.tick1.min())
+            n_before = self.p.n
+            self.drift((Tn - T) * dtick)
+            lost = self.p.n != n_before
+            self._check_finite("drift")
+            T = Tn
+            self.time = t_start + DT if T == top else t_start + T * dtick
+            self.nsub_last += 1
+            vpred = self._predicted(T, dtick)
+            if T == top:
+                self.evaluate(vpred)  # full evaluation (rebuilds the tree, restores the spatial order)
+                active = np.arange(self.p.n, dtype=np.int64)
+            else:
+                active = np.nonzero(self.tick1 == T)[0]
+                if tree is None or lost or since_build > self.p.n:
+                    tree = Tree(self.p.pos, self.p.h, self.box)
+                    since_build = 0
+                else:
+                    tree.move()
+                self.evaluate(vpred, targets=active, tree=tree)
+                since_build += len(active)
+            tk0 = _time.perf_counter()
+            p = self.p
+            tau_c = 0.5 * (self.tick1[active] - self.tick0[active]) * dtick
+            vT = self._predicted(T, dtick)
+            vT[active] = p.vel[active] + tau_c[:, None] * self.acc[active]
+            self._kick_block(active, tau_c, vT, closing=True)
+            if ph["damping"] > 0:
+                f = np.exp(-ph["damping"] * 2.0 * tau_c)
+                sel = p.species[active] == GAS if ph["damping_gas_only"] else np.ones(len(active), bool)
+                p.vel[active[sel]] *= f[sel][:, None]
+            self._check_finite("kick", active)
+            if T == top:
+                self.timers["kicks+bins"] += _time.perf_counter() - tk0
+                break
+            # new bins of the active particles
+            b = self._bins(self.particle_timesteps(active), DT)
+            b = np.maximum(b, self.bins[active] - 1)  # grow the step by at most a factor 2 at a time
+            step = top >> b
+            mis = (T % step) != 0
+            while np.any(mis):  # a larger step must start on a tick aligned with it
+                b[mis] += 1
+                step = top >> b
+                mis = (T % step) != 0
+            b = self._limit(active, self.bins, b)
+            self.bins[active] = b
+            self.tick0[active] = T
+            self.tick1[active] = T + (top >> b)
+            self._wake(active, T, top, dtick)
+            vT[active] = p.vel[active]
+            self._kick_block(active, 0.5 * (self.tick1[active] - T) * dtick, vT, closing=False)
+            self.timers["kicks+bins"] += _time.perf_counter() - tk0
+        self.nstep += 1
+
+    def _limit(self, active: np.ndarray, bins: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """New bins b of the active particles raised until none is more than one bin above a neighbour
+        (among the active ones with their new bins; inactive ones are woken instead)."""
+        for _ in range(64):
+            nb_ = limit_bins(active, self.offs, self.nbr, bins, b)
+            if np.array_equal(nb_, b):
+                return b
+            b = nb_
+        return b
+
+    def _wake(self, active: np.ndarray, T: int, top: int, dtick: float) -> None:
+        """Saitoh & Makino: an inactive neighbour j of an active particle in bin b must be in bin >= b - 1;
+        its step is cut to end at the next tick aligned with that bin, and its opening half kick (by half
+        its old step) is corrected to half the new one."""
+        need = wake_bins(active, self.offs, self.nbr, self.bins, self.p.n)
+        j = np.nonzero(need > self.bins)[0]
+        if not len(j):
+            return
+        step = top >> need[j]
+        tnew = (T // step + 1) * step
+        cut = tnew < self.tick1[j]
+        j = j[cut]
+        tnew = tnew[cut]
+        if not len(j):
+            return
+        delta = 0.5 * (tnew - self.tick1[j]) * dtick
+        self.p.vel[j] += delta[:, None] * self.acc[j]
+        self.tick1[j] = tnew
+        self.bins[j] = need[j]
+        self.stats["woken"] = self.stats.get("woken", 0) + len(j)
+
+    def advance_global(self, dt: float) -> None:
         """One kick-drift-kick step of length dt."""
         self.kick(0.5 * dt)
         self.drift(dt)
@@ -286,7 +560,9 @@ class Simulation:
         s.time = self.time
         s.step = self.nstep
         s.config = config
-        s.extra = {"h_guess": self.h_guess, "vel_pred": self.vel_pred}
+        # the file holds gas, then dust (io.write_snapshot): restart arrays in that order
+        order = np.argsort(self.p.species, kind="stable")
+        s.extra = {"h_guess": self.h_guess[order], "vel_pred": self.vel_pred[order]}
         return s
 
     def diagnostics(self) -> dict:

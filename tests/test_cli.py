@@ -181,7 +181,7 @@ def test_nan_during_run_stops_with_last_snapshot(tmp_path, monkeypatch):
             pos[7, 1] = np.inf
 
     monkeypatch.setattr(integ, "drift_free", poisoned)
-    with pytest.raises(integ.SimulationError, match="position of particle id 7 is not finite"):
+    with pytest.raises(integ.SimulationError, match=r"position of particle id \d+ is not finite after drift"):
         integ.run(ic, tmp_path / "r", tmax=1.0, dt_out=0.5, echo=False)
     assert (tmp_path / "r" / "snap_failed.h5").exists()
     assert "ERROR" in (tmp_path / "r" / "run.log").read_text()

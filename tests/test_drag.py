@@ -27,21 +27,23 @@ def _box(eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=
 
 
 def _evolve(sim, rate, dt, t_end_over_ts=5.0):
-    p = sim.p
+    p = sim.p  # the simulation keeps particles in spatial order, which changes as they move: go by id
     g = p.species == 0
     d = ~g
     dv0 = p.vel[d, 0].mean() - p.vel[g, 0].mean()
     mom0 = (p.mass[:, None] * p.vel).sum(axis=0)
-    vg0 = p.vel[g].copy()
+    vg0 = p.vel[g][np.argsort(p.ids[g])]
     rec = []
     nsteps = int(round(t_end_over_ts / rate / dt))
     for _ in range(nsteps):
         sim.advance(dt)
         p = sim.p
+        g = p.species == 0
+        d = ~g
         dv = p.vel[d, 0].mean() - p.vel[g, 0].mean()
         mom = (p.mass[:, None] * p.vel).sum(axis=0)
         rec.append((sim.time, dv, np.abs(mom - mom0).max() / (p.mass.sum() * abs(dv0)),
-                    np.abs(p.vel[g] - vg0).max()))
+                    np.abs(p.vel[g][np.argsort(p.ids[g])] - vg0).max()))
     return np.array(rec), dv0
 
 

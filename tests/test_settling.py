@@ -23,16 +23,17 @@ Omega t = 0.5 after injection, mean per |z| bin 0.1-0.5-0.9-1.2-1.6-2.0 H (measu
   0.82-0.91 at Omega t = 1, 0.63-0.80 at 1.5, when the grains from above 2 H have piled up at 1.2-1.6 H, the
   number density there has tripled and the gas density estimate, from the few gas particles left within h,
   is 40-60 % high).
-100 um, tracer dust (one dust particle per 4 gas particles, drag normalisation off, see below), every bin at
-Omega t = 0.5, 1 and 1.5, so each bin is also seen after its transient (measured v_z / v_exact):
-  0.951 0.960 0.963 0.959 0.960 | 0.962 0.956 0.986 0.988 0.983 | 0.965 0.998 1.015 0.993 (1.6-2 H empty).
+100 um, tracer dust (one dust particle per 4 gas particles), every bin at Omega t = 0.5, 1 and 1.5, so each
+bin is also seen after its transient (measured v_z / v_exact, block time steps, drag normalised by the dust's
+own kernel sum):
+  0.960 0.965 0.965 0.957 0.957 | 0.974 0.964 0.982 0.985 0.980 | 0.974 0.997 1.012 1.001 (1.6-2 H empty).
 1 cm (slow): tracer dust (one per 16 gas particles, 480 grains) in an n_xy = 16 column relaxed for
-12 / Omega: every grain follows its exact damped oscillation, max |z - z_exact| = 0.016, 0.028, 0.038,
-0.044 H at Omega t = pi, 2 pi, 3 pi, 4 pi; the high grains (z0 > 0.5 H) are below the midplane after half a
-period, median z -1.477 H (exact -1.481 H); rms z at those turning points 1.516, 1.261, 1.033, 0.835 H
-(exact 1.521, 1.268, 1.041, 0.843; 1.798 H at injection): damped to 0.46 in two periods (a constant midplane
+12 / Omega: every grain follows its exact damped oscillation, max |z - z_exact| = 0.006, 0.014, 0.023,
+0.033 H at Omega t = pi, 2 pi, 3 pi, 4 pi; the high grains (z0 > 0.5 H) are below the midplane after half a
+period, median z -1.475 H (exact -1.471 H); rms z at those turning points 1.526, 1.276, 1.053, 0.858 H
+(exact 1.525, 1.272, 1.045, 0.847; 1.801 H at injection): damped to 0.48 in two periods (a constant midplane
 t_s would give exp(-2 pi / St0) = 0.35; the grains spend their time higher up, where t_s is longer). Gas
-density within 0.3 H of the midplane while all grains cross it: 0.95-1.05 of the Gaussian.
+density within 0.3 H of the midplane while all grains cross it: 0.95-1.03 of the Gaussian.
 
 Why tracer dust and a long relaxation for 1 cm (numerical limits found here, not fixed in this file):
 - One dust particle per gas particle traps 1 cm grains at the first midplane crossing: in the harmonic
@@ -42,10 +43,10 @@ Why tracer dust and a long relaxation for 1 cm (numerical limits found here, not
   150-300-fold (10^4 a little later), t_s collapses and the grains stay in the midplane
   (test_1cm_one_dust_per_gas_midplane_gas_density, strict xfail). With one dust particle per 16 gas
   particles the gas density at the crossing stays within 5 % of the Gaussian.
-- The normalisation of the pair drag by (S_d + S_g) / 2 assumes both fluids sample space alike: with tracer
-  dust the gas-side kernel sum S_g over dust neighbours is << 1 and the drag becomes up to 2x too strong
-  (1 cm: rms z 1.03 H instead of 1.27 H at 2 pi / Omega), so tracer runs switch it off (rate S_d / t_s,
-  S_d = 0.97 on the lattice).
+- The normalisation of the pair drag by (S_d + S_g) / 2 assumed both fluids sample space alike: with tracer
+  dust the gas-side kernel sum S_g over dust neighbours is << 1 and the drag became up to 2x too strong
+  (1 cm: rms z 1.03 H instead of 1.27 H at 2 pi / Omega). Without backreaction the dust rows are now
+  divided by the dust's own S_d (dustsph.drag), which is exact for tracers too.
 - The outermost gas layer of the relaxed lattice buckles: in-layer vertical displacements grow from round-off
   as exp(3.6 Omega t) despite the 3 Omega damping (M4 with hfact 1.0-1.2, with or without grad-h, simple-cubic
   or staggered layers alike) and saturate at Omega t ~ 7, ejecting surface particles whose h (0.6 H) exceeds
@@ -176,7 +177,7 @@ def test_100um_tracers_follow_exact_solution(column8):
     and gravity give each bin the exact velocity at all times, also after its transient."""
     gas, cfg = column8
     om, H = cfg["omega"], cfg["H"]
-    sim = Simulation(_with_dust(gas, "100um", every=4), physics={"drag_normalise": False})
+    sim = Simulation(_with_dust(gas, "100um", every=4))
     assert sim.p.count(DUST) == sim.p.count(GAS) // 4
     g = Grains(sim, cfg)
     for t in (0.5, 1.0, 1.5):
@@ -204,7 +205,7 @@ def test_1cm_one_dust_per_gas_midplane_gas_density(column8):
 def test_1cm_damped_oscillation():
     gas, cfg = _relaxed_column(n_xy=16, t_relax=12.0, vz_rms_max=0.02)  # buckled surface saturated
     om, H = cfg["omega"], cfg["H"]
-    sim = Simulation(_with_dust(gas, "1cm", every=16), physics={"drag_normalise": False})
+    sim = Simulation(_with_dust(gas, "1cm", every=16))
     g = Grains(sim, cfg)
     assert om * g.ts0 > 5  # weak drag: St ~ 6 at the midplane
     up = g.z0 > 0.5 * H

@@ -1,0 +1,148 @@
+"""``dustsph bench disc``: time to solution on BF05's disc, the configuration of the production-code reference in
+the speed issue (Phantom 2026.0.1 on this machine kind: two-fluid dust, explicit drag, individual steps):
+
+25 000 gas + 25 000 dust particles (1 mm grains of 1 g/cm^3 on top of the gas), Sigma ~ R^-1.5 and c_s ~ R^-0.375,
+H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved from the set-up (no relaxation)
+
+- R_in = 5 au for 100 yr (reference: 113 s wall on 2 threads, 4.9 million particle updates, 22 500 updates per
+  second per core, 12-14 time-step bins, 46 MB);
+- R_in = 0.5 au, BF05's geometry (reference: 447 s wall per simulated year on 2 threads, its explicit drag
+  limiting the step to ~t_s), for a few years: simulated years per wall hour.
+
+A particle update is one particle receiving new density and forces at its own step. Each case runs in a fresh
+process (so that its peak RSS is its own) after numba's compilation, done on a small disc first and reported
+apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak RSS,
+and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top level
+(``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``)
+and every case under ``cases``.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import queue
+import resource
+import time
+
+REFERENCE = {5.0: {"wall_s": 113.0, "particle_updates": 4.9e6, "updates_per_s_per_core": 22500.0,
+                   "simulated_yr": 100.0, "peak_rss_mb": 46.0},
+             0.5: {"wall_s_per_yr": 447.0}}
+
+
+def _ic(n_gas: int, r_in: float, seed: int = 42):
+    from . import setups
+    from .dust import add_dust
+
+    gas = setups.make("disc", [f"N_gas={n_gas}", f"R_in_au={r_in}", f"seed={seed}"])
+    return add_dust(gas, "1mm", dust_fraction=0.01, grain_density_gcc=1.0)
+
+
+def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, queue) -> None:
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    import numba
+    import numpy as np
+
+    from . import units
+    from .integrate import Simulation
+
+    numba.set_num_threads(threads)
+    t0 = time.perf_counter()
+    warm = Simulation(_ic(400, r_in, seed=1), {"time_stepping": stepping})  # compile / load the cache
+    for _ in range(2):
+        warm.advance(min(warm.timestep(), 2e-3))
+    compile_s = time.perf_counter() - t0
+    ic = _ic(n_gas, r_in)
+    t_end = ic.time + years / units.UTIME_YR
+    wall0 = time.perf_counter()
+    sim = Simulation(ic, {"time_stepping": stepping})
+    cycles = 0
+    bins_used = set()
+    substeps = 0
+    while sim.time < t_end - 1e-12 * t_end:
+        sim.advance(min(sim.timestep(), t_end - sim.time))
+        cycles += 1
+        if stepping == "block":
+            bins_used.update(np.unique(sim.bins).tolist())
+            substeps += sim.nsub_last
+    wall = time.perf_counter() - wall0
+    r = {"R_in_au": r_in, "N_gas": n_gas, "N_dust": n_gas, "time_stepping": stepping, "threads": threads,
+         "simulated_yr": years, "wall_s": wall, "particle_updates": int(sim.updates),
+         "updates_per_s_per_core": sim.updates / wall / threads, "cycles": cycles, "substeps": substeps,
+         "yr_per_wall_hour": years / wall * 3600.0, "wall_s_per_yr": wall / years,
+         "bins_used": sorted(bins_used), "n_bins": len(bins_used),
+         "bin_histogram_last_cycle": np.bincount(sim.bins).tolist() if stepping == "block" else [],
+         "phases_s": {k: round(v, 3) for k, v in sim.timers.items()},
+         "woken": int(sim.stats.get("woken", 0)), "compile_or_cache_load_s": compile_s,
+         "accreted": sim.snap.accreted_count.tolist(), "escaped": sim.snap.escaped_count.tolist(),
+         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+    queue.put(r)
+
+
+def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block") -> dict:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q))
+    proc.start()
+    r = None
+    while r is None:
+        try:
+            r = q.get(timeout=1.0)
+        except queue.Empty:
+            if not proc.is_alive():
+                break
+    proc.join()
+    if r is None or proc.exitcode != 0:
+        raise RuntimeError(f"benchmark case R_in={r_in} au failed (exit code {proc.exitcode})")
+    return r
+
+
+def _describe(r: dict) -> str:
+    ref = REFERENCE.get(r["R_in_au"], {})
+    ph = ", ".join(f"{k} {v:.1f}" for k, v in r["phases_s"].items())
+    lines = [f"disc R_in = {r['R_in_au']:g} au, {r['N_gas']} gas + {r['N_dust']} dust, {r['simulated_yr']:g} yr, "
+             f"{r['time_stepping']} steps, {r['threads']} threads:",
+             f"  wall {r['wall_s']:.1f} s ({r['yr_per_wall_hour']:.0f} yr per wall hour), "
+             f"{r['particle_updates']:,} particle updates, {r['updates_per_s_per_core']:,.0f} per s per core",
+             f"  {r['cycles']} cycles, {r['substeps']} substeps, bins used {r['bins_used']} "
+             f"(last cycle {r['bin_histogram_last_cycle']}), woken {r['woken']}",
+             f"  phases [s]: {ph}", f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
+             f"{r['compile_or_cache_load_s']:.1f} s (excluded)"]
+    if "wall_s" in ref:
+        lines.append(f"  reference (Phantom, same machine kind, 2 threads): {ref['wall_s']:.0f} s, "
+                     f"{ref['particle_updates']:.2g} updates, {ref['updates_per_s_per_core']:,.0f} per s per core")
+    if "wall_s_per_yr" in ref:
+        lines.append(f"  reference (Phantom): {ref['wall_s_per_yr']:.0f} s per simulated year "
+                     f"({3600 / ref['wall_s_per_yr']:.1f} yr per wall hour); here {r['wall_s_per_yr']:.2f} s")
+    return "\n".join(lines)
+
+
+def main(args) -> None:
+    threads = [int(t) for t in str(args.threads).split(",") if t]
+    radii = [float(x) for x in str(args.r_in).split(",") if x]
+    for r_in in radii:
+        if not r_in > 0:
+            raise ValueError(f"--r-in {r_in!r}: radii must be > 0 au")
+    cases = []
+    for r_in in radii:
+        years = args.years if r_in >= 1.0 else args.years_inner
+        for nt in threads:
+            r = run_case(args.n_gas, r_in, years, nt, args.time_stepping)
+            cases.append(r)
+            if not args.json:
+                print(_describe(r), flush=True)
+    if len(threads) > 1 and not args.json:
+        for r_in in radii:
+            rows = [c for c in cases if c["R_in_au"] == r_in]
+            one = [c for c in rows if c["threads"] == 1]
+            for c in rows:
+                if one and c["threads"] > 1:
+                    eff = one[0]["wall_s"] / (c["wall_s"] * c["threads"])
+                    print(f"R_in = {r_in:g} au: parallel efficiency 1 -> {c['threads']} threads {100 * eff:.0f} %")
+    if args.json:
+        main_case = next((c for c in cases if c["R_in_au"] == 5.0), cases[0])
+        out = {k: main_case[k] for k in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads",
+                                         "peak_rss_mb", "simulated_yr")}
+        out["cases"] = cases
+        out["reference"] = {str(k): v for k, v in REFERENCE.items()}
+        print(json.dumps(out, indent=1))
