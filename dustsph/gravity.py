@@ -97,13 +97,31 @@ def _stumpff(psi):
     return 0.5 - psi / 24.0 + psi * psi / 720.0, 1.0 / 6.0 - psi / 120.0 + psi * psi / 5040.0
 
 
-@nb.njit(cache=True)
-def kepler_step(r0v, v0v, gm, dt):
-    """Exact two-body propagation of (r0, v0) by dt around a mass gm at the origin (universal variables)."""
+@nb.njit(cache=True, inline="always")
+def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
+    """Exact two-body propagation of (r0, v0) by dt around a mass gm at the origin (universal variables);
+    scalars in and out (no allocation: this runs for every particle on every block substep)."""
     sqmu = np.sqrt(gm)
-    r0 = np.sqrt(r0v[0] ** 2 + r0v[1] ** 2 + r0v[2] ** 2)
-    v02 = v0v[0] ** 2 + v0v[1] ** 2 + v0v[2] ** 2
-    rv = r0v[0] * v0v[0] + r0v[1] * v0v[1] + r0v[2] * v0v[2]
+    r02 = x0 * x0 + y0 * y0 + z0 * z0
+    r0 = np.sqrt(r02)
+    v02 = vx0 * vx0 + vy0 * vy0 + vz0 * vz0
+    rv = x0 * vx0 + y0 * vy0 + z0 * vz0
+    u = gm / (r02 * r0)
+    if u * dt * dt < 1e-6:
+        # Omega dt < 1e-3 (most particles on a short block substep): the Lagrange f, g series to dt^5,
+        # truncation error ~ (Omega dt)^6 (measured 4e-15 at Omega dt = 1e-3, 2e-16 at 1e-4)
+        p = rv / r02
+        q = v02 / r02 - u
+        a4 = u * (u - 15.0 * p * p + 3.0 * q)
+        a5 = u * p * (7.0 * p * p - u - 3.0 * q)
+        b5 = u * (u - 45.0 * p * p + 9.0 * q)
+        t2 = dt * dt
+        f = 1.0 - 0.5 * u * t2 + 0.5 * u * p * t2 * dt + a4 * t2 * t2 / 24.0 + a5 * t2 * t2 * dt / 8.0
+        g = dt - u * t2 * dt / 6.0 + 0.25 * u * p * t2 * t2 + b5 * t2 * t2 * dt / 120.0
+        fd = -u * dt + 1.5 * u * p * t2 + a4 * t2 * dt / 6.0 + 0.625 * a5 * t2 * t2
+        gd = 1.0 - 0.5 * u * t2 + u * p * t2 * dt + b5 * t2 * t2 / 24.0
+        return (f * x0 + g * vx0, f * y0 + g * vy0, f * z0 + g * vz0,
+                fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0)
     alpha = 2.0 / r0 - v02 / gm
     if alpha > 0.0:  # bound orbit: whole periods change nothing
         period = 2.0 * np.pi / (sqmu * alpha**1.5)
@@ -126,16 +144,20 @@ def kepler_step(r0v, v0v, gm, dt):
     c2, c3 = _stumpff(psi)
     f = 1.0 - chi * chi * c2 / r0
     g = dt - chi**3 * c3 / sqmu
-    out_r = np.empty(3)
-    for k in range(3):
-        out_r[k] = f * r0v[k] + g * v0v[k]
-    rn = np.sqrt(out_r[0] ** 2 + out_r[1] ** 2 + out_r[2] ** 2)
+    x = f * x0 + g * vx0
+    y = f * y0 + g * vy0
+    z = f * z0 + g * vz0
+    rn = np.sqrt(x * x + y * y + z * z)
     fd = sqmu * chi * (psi * c3 - 1.0) / (rn * r0)
     gd = 1.0 - chi * chi * c2 / rn
-    out_v = np.empty(3)
-    for k in range(3):
-        out_v[k] = fd * r0v[k] + gd * v0v[k]
-    return out_r, out_v
+    return x, y, z, fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0
+
+
+@nb.njit(cache=True)
+def kepler_step(r0v, v0v, gm, dt):
+    """Exact two-body propagation of (r0, v0) by dt (arrays of 3; see _kepler)."""
+    x, y, z, vx, vy, vz = _kepler(r0v[0], r0v[1], r0v[2], v0v[0], v0v[1], v0v[2], gm, dt)
+    return np.array([x, y, z]), np.array([vx, vy, vz])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -143,10 +165,13 @@ def drift_kepler(targets, pos, vel, gm, dt):
     """Advance ``targets`` by dt along their exact orbits around the star."""
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
-        r, v = kepler_step(pos[i], vel[i], gm, dt)
-        for k in range(3):
-            pos[i, k] = r[k]
-            vel[i, k] = v[k]
+        x, y, z, vx, vy, vz = _kepler(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt)
+        pos[i, 0] = x
+        pos[i, 1] = y
+        pos[i, 2] = z
+        vel[i, 0] = vx
+        vel[i, 1] = vy
+        vel[i, 2] = vz
 
 
 def star_acceleration(pos: np.ndarray, gm: float) -> np.ndarray:

@@ -69,6 +69,17 @@ def wake_bins(targets, offs, nbr, bins, n):
     return need
 
 
+@nb.njit(cache=True)
+def _first_nonfinite(a, rows):
+    """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1."""
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        for k in range(a.shape[1]):
+            if not np.isfinite(a[i, k]):
+                return i
+    return -1
+
+
 class SimulationError(RuntimeError):
     """The run cannot continue (non-finite values, h not converged)."""
 
@@ -116,7 +127,8 @@ class Simulation:
 
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
-    PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred")
+    PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
+                    "cs", "pres", "theta")
 
     def evaluate(self, vpred: np.ndarray, targets: np.ndarray | None = None, tree: Tree | None = None) -> None:
         """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions, for
@@ -161,10 +173,17 @@ class Simulation:
         self.rho_dust_at[targets] = rho_d[targets]
         p.rho[targets] = np.where(gas[targets], rho_g[targets], rho_d[targets])
         omega = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)  # used at targets only
-        cs = sound_speed(p.pos, ph)
-        self.cs = cs
-        pres = np.where(gas, cs * cs * self.rho_gas_at, 0.0)
-        theta = np.where(gas, 1.0 - self.rho_dust_at / self.rho_int, 1.0)
+        if full:
+            self.cs = sound_speed(p.pos, ph)
+            self.pres = np.where(gas, self.cs * self.cs * self.rho_gas_at, 0.0)
+            self.theta = np.where(gas, 1.0 - self.rho_dust_at / self.rho_int, 1.0)
+        else:  # the inactive particles keep the c_s, pressure and void fraction of their last update
+            ct = sound_speed(p.pos[targets], ph)
+            gt = gas[targets]
+            self.cs[targets] = ct
+            self.pres[targets] = np.where(gt, ct * ct * self.rho_gas_at[targets], 0.0)
+            self.theta[targets] = np.where(gt, 1.0 - self.rho_dust_at[targets] / self.rho_int, 1.0)
+        cs, pres, theta = self.cs, self.pres, self.theta
         t3 = _time.perf_counter()
         hydro_accel(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species, self.box, p.rho,
                     pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
@@ -214,16 +233,15 @@ class Simulation:
                 setattr(self, name, arr[perm])
         return np.ascontiguousarray(vpred[perm])
 
-    def _check_finite(self, where: str, targets=None) -> None:
+    def _check_finite(self, where: str, targets=None, state_only: bool = False) -> None:
         p = self.p
-        for name, arr in (("position", p.pos), ("velocity", p.vel), ("smoothing_length", p.h),
-                          ("density", p.rho), ("acceleration", self.acc)):
-            sub = arr if targets is None else arr[targets]
-            if not len(sub):
-                continue
-            ok = np.isfinite(sub).reshape(len(sub), -1).all(axis=1)
-            if not ok.all():
-                i = int(np.argmin(ok)) if targets is None else int(targets[np.argmin(ok)])
+        arrays = (("position", p.pos), ("velocity", p.vel))
+        if not state_only:
+            arrays += (("smoothing_length", p.h), ("density", p.rho), ("acceleration", self.acc))
+        rows = np.arange(p.n, dtype=np.int64) if targets is None else np.asarray(targets, dtype=np.int64)
+        for name, arr in arrays:
+            i = _first_nonfinite(arr.reshape(len(arr), -1), rows)
+            if i >= 0:
                 raise SimulationError(f"t={self.time:.6g} step {self.nstep}: {name} of particle id "
                                       f"{int(p.ids[i])} is not finite after {where}")
 
@@ -246,9 +264,12 @@ class Simulation:
             if self.has_drag and ph["drag_scheme"] == "explicit":
                 fac = 2.0 if ph["backreaction"] else 1.0
                 dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / (fac * self.trace[sl]))
-        if ph["gravity"] and ph["dt_orbit"] > 0:  # resolve the orbit: the drag-drift split needs Omega dt < 1
+        if ph["gravity"] and ph["dt_orbit"] > 0:
+            # resolve the orbit where hydro or drag kicks perturb it (the kick-drift split is accurate to
+            # (Omega dt)^2); a dust particle without gas partners just follows its exact Kepler orbit
             r = np.sqrt(np.einsum("ij,ij->i", p.pos[sl], p.pos[sl]))
-            dt = np.minimum(dt, ph["dt_orbit"] * np.sqrt(r**3 / ph["M_star"]))
+            perturbed = (p.species[sl] == GAS) | (self.trace[sl] > 0)
+            dt = np.where(perturbed, np.minimum(dt, ph["dt_orbit"] * np.sqrt(r**3 / ph["M_star"])), dt)
         if ph["dt_max"] > 0:
             dt = np.minimum(dt, ph["dt_max"])
         return dt
@@ -338,13 +359,12 @@ class Simulation:
             s.escaped_mass[code] += p.mass[e].sum()
             s.escaped_count[code] += int(e.sum())
         keep = ~lost
+        self.lost_mask = keep
         self.p = s.particles = p.select(keep)
         for name in self.PER_PARTICLE + self.BLOCK_STATE:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(keep):
                 setattr(self, name, arr[keep])
-        self.cs = self.cs[keep]
-        self.lost_since_tree = True
         if self.p.n == 0:
             raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
 
@@ -454,7 +474,9 @@ class Simulation:
             n_before = self.p.n
             self.drift((Tn - T) * dtick)
             lost = self.p.n != n_before
-            self._check_finite("drift")
+            if lost and tree is not None:
+                tree.remove(self.lost_mask, self.p.pos)
+            self._check_finite("drift", state_only=True)
             T = Tn
             self.time = t_start + DT if T == top else t_start + T * dtick
             self.nsub_last += 1
@@ -464,7 +486,7 @@ class Simulation:
                 active = np.arange(self.p.n, dtype=np.int64)
             else:
                 active = np.nonzero(self.tick1 == T)[0]
-                if tree is None or lost or since_build > self.p.n:
+                if tree is None or since_build > self.p.n:
                     tree = Tree(self.p.pos, self.p.h, self.box)
                     since_build = 0
                 else:
@@ -474,7 +496,9 @@ class Simulation:
             tk0 = _time.perf_counter()
             p = self.p
             tau_c = 0.5 * (self.tick1[active] - self.tick0[active]) * dtick
-            vT = self._predicted(T, dtick)
+            # predicted velocities at T: unchanged for the inactive particles since vpred (a full evaluation
+            # re-sorts the particles: predict again), the new accelerations for the active ones
+            vT = self._predicted(T, dtick) if T == top else vpred
             vT[active] = p.vel[active] + tau_c[:, None] * self.acc[active]
             self._kick_block(active, tau_c, vT, closing=True)
             if ph["damping"] > 0:

@@ -116,10 +116,12 @@ def _node_hmax(idx, start, end, left, right, h):
     return hmax
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _node_boxes(idx, start, end, left, right, pos, lo, hi):
-    """Tight bounding boxes of the nodes for the current positions (same topology), bottom-up."""
-    for node in range(start.shape[0] - 1, -1, -1):
+    """Tight bounding boxes of the nodes for the current positions (same topology): the leaves in parallel,
+    then the internal nodes bottom-up (children have larger indices than parents)."""
+    nn = start.shape[0]
+    for node in nb.prange(nn):
         if left[node] < 0:
             for k in range(3):
                 lo[node, k] = np.inf
@@ -132,7 +134,8 @@ def _node_boxes(idx, start, end, left, right, pos, lo, hi):
                         lo[node, k] = x
                     if x > hi[node, k]:
                         hi[node, k] = x
-        else:
+    for node in range(nn - 1, -1, -1):
+        if left[node] >= 0:
             a = left[node]
             b = right[node]
             for k in range(3):
@@ -157,6 +160,23 @@ class Tree:
 
     def move(self) -> None:
         _node_boxes(self.idx, self.start, self.end, self.left, self.right, self.pos, self.lo, self.hi)
+
+    def remove(self, keep: np.ndarray, pos: np.ndarray) -> None:
+        """Drop the particles where ``keep`` is False (the arrays are compacted by the caller, so index k
+        becomes cumsum(keep)[k] - 1) without rebuilding: node ranges shrink by the removed slots before them.
+        ``pos`` is the compacted position array; call :meth:`refit` and :meth:`move` afterwards."""
+        newidx = np.cumsum(keep) - 1
+        alive = keep[self.idx]
+        before = np.concatenate(([0], np.cumsum(~alive)))
+        self.start = self.start - before[self.start]
+        self.end = self.end - before[self.end]
+        self.idx = newidx[self.idx[alive]]
+        self.pos = pos
+        self.rank = self.leaf_of = None
+        empty = self.end <= self.start
+        if np.any(empty):  # a node emptied: give it an inverted box so every walk skips it
+            self.lo[empty] = np.inf
+            self.hi[empty] = -np.inf
 
     def arrays(self):
         return (self.pos, self.box, self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi,

@@ -116,3 +116,24 @@ def test_neighbours_and_h_matches_two_step_solve():
         o2, n2 = symmetric(t2, hb, targets)
         np.testing.assert_allclose(ha, hb, rtol=1e-8)
         assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
+
+
+def test_tree_remove_keeps_queries_exact():
+    """Accreted particles are dropped from the tree without a rebuild (block steps): queries on the shrunk
+    tree find exactly the neighbours that cKDTree finds among the remaining particles."""
+    from dustsph.neighbours import grouped
+
+    rng = np.random.default_rng(11)
+    pos, h = _disc_points(3000, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    keep = rng.random(len(pos)) > 0.2
+    keep[:50] = False  # also whole leaves' worth
+    pos2, h2 = np.ascontiguousarray(pos[keep]), h[keep]
+    tree.remove(keep, pos2)
+    tree.refit(h2)
+    tree.move()
+    targets = np.arange(len(pos2))
+    offs, nbr = grouped(tree, h2, targets, 2 * h2, 2.0)
+    ref = Tree(pos2, h2, np.zeros(3))
+    o2, n2 = symmetric(ref, h2, targets)
+    assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)

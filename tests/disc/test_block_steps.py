@@ -1,7 +1,11 @@
-"""Block time steps against the global step (issue 7) on a BF05 disc with dust: same IC (N_gas = N_dust = 4000,
-R_in = 5 au, H/R = 0.1 so that part of the disc is resolved, 1 mm grains added on top of the gas at t = 0), one
-orbit at 100 au. The azimuthally averaged gas and dust densities (mean SPH density of the particles in radial
-bins) agree within 5 % where resolved (h < H) and populated. Slow: minutes.
+"""Block time steps against the global step (issue 7) on a BF05 disc with dust: same IC (N_gas = N_dust = 8000,
+R_in = 5 au, H/R = 0.1 so that the outer disc is resolved, 1 mm grains added on top of the gas at t = 0), one
+orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mass per annulus) agree within
+5 % in every radial bin where the gas is resolved (median h < H) and populated. Slow: minutes.
+
+(The mean SPH density of the particles in a bin is no use for this: with 4000 dust particles the dust
+density, from dust neighbours only, follows the clumping of the 1 mm grains, and two global-step runs that
+differ only in the step size differ by 30-100 % in it inside 60 au.)
 """
 import numpy as np
 import pytest
@@ -21,38 +25,41 @@ def _evolve(snap, mode, t_end):
     return sim
 
 
-def _profiles(sim, edges):
+def _sigma(sim, edges):
+    """Sigma per annulus for gas and dust, particle counts, and the median h/H of the gas per annulus."""
     p = sim.p
     R = np.hypot(p.pos[:, 0], p.pos[:, 1])
-    H = sim.cs / np.sqrt(sim.phys["M_star"] / R**3)
+    area = np.pi * (edges[1:] ** 2 - edges[:-1] ** 2)
     out = {}
     for code, name in ((0, "gas"), (1, "dust")):
         s = p.species == code
+        m, _ = np.histogram(R[s], edges, weights=p.mass[s])
         n, _ = np.histogram(R[s], edges)
-        rho, _ = np.histogram(R[s], edges, weights=p.rho[s])
-        res, _ = np.histogram(R[s], edges, weights=(p.h[s] < H[s]).astype(float))
-        out[name] = (rho / np.maximum(n, 1), n, res / np.maximum(n, 1))
+        out[name] = (m / area, n)
+    g = p.species == 0
+    hH = p.h[g] / (sim.cs[g] / np.sqrt(sim.phys["M_star"] / R[g] ** 3))
+    idx = np.digitize(R[g], edges) - 1
+    out["h_over_H"] = np.array([np.median(hH[idx == k]) if np.any(idx == k) else np.inf
+                                for k in range(len(edges) - 1)])
     return out
 
 
 def test_block_steps_match_global_steps():
-    snap = add_dust(setups.make("disc", ["N_gas=4000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]),
+    snap = add_dust(setups.make("disc", ["N_gas=8000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]),
                     "1mm")
     t_end = 2 * np.pi  # one orbit at 100 au
     glob = _evolve(snap, "global", t_end)
     block = _evolve(snap, "block", t_end)
     print(f"particle updates: global {glob.updates}, block {block.updates}")
-    edges = np.geomspace(units.au_to_code(10), units.au_to_code(250), 11)
-    pg, pb = _profiles(glob, edges), _profiles(block, edges)
-    checked = 0
+    edges = np.geomspace(units.au_to_code(20), units.au_to_code(280), 9)
+    sg, sb = _sigma(glob, edges), _sigma(block, edges)
+    Rc = units.code_to_au(np.sqrt(edges[1:] * edges[:-1]))
+    resolved = sg["h_over_H"] < 1
+    print("R [au]", np.round(Rc, 1), "\ngas median h/H", np.round(sg["h_over_H"], 2))
     for name in ("gas", "dust"):
-        rg, n, resolved = pg[name]
-        rb = pb[name][0]
-        ok = (n >= 100) & (resolved > 0.5)
-        dev = rb[ok] / rg[ok] - 1
-        print(name, "resolved bins R/au", np.round(units.code_to_au(np.sqrt(edges[1:] * edges[:-1])[ok]), 1),
-              "block / global - 1:", np.round(dev, 4))
-        assert np.all(np.abs(dev) < 0.05), (name, dev)
-        checked += ok.sum()
-    assert checked >= 6  # the comparison covers a good part of the disc
+        ok = resolved & (sg[name][1] >= 200)
+        dev = sb[name][0] / sg[name][0] - 1
+        print(f"{name}: Sigma block / global - 1 per bin {np.round(dev, 4)}; checked {ok.astype(int)}")
+        assert ok.sum() >= 3  # the comparison covers the resolved outer disc
+        assert np.all(np.abs(dev[ok]) < 0.05), (name, dev[ok])
     assert block.updates < glob.updates  # and block steps did less work
