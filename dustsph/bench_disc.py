@@ -140,7 +140,8 @@ def main(args) -> None:
                     eff = one[0]["wall_s"] / (c["wall_s"] * c["threads"])
                     print(f"R_in = {r_in:g} au: parallel efficiency 1 -> {c['threads']} threads {100 * eff:.0f} %")
     if args.json:
-        main_case = next((c for c in cases if c["R_in_au"] == 5.0), cases[0])
+        five = [c for c in cases if c["R_in_au"] == 5.0] or cases
+        main_case = max(five, key=lambda c: c["threads"])  # the 2-thread figures of the targets
         out = {k: main_case[k] for k in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads",
                                          "peak_rss_mb", "simulated_yr")}
         out["cases"] = cases

@@ -195,7 +195,7 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0):
     return rho_g, rho_d, numden, drho_dh
 
 
-def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0):
+def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0, factor=None):
     """Solve h for ``targets`` in place and return their symmetric lists (every j with r_ij < support
     max(h_i, h_j), in tree-walk order), from one pair of tree walks per group of targets sharing a tree
     leaf: the walks collect every j within support * SEARCH_FACTOR * max(h_i, h_j) of the group at the
@@ -204,18 +204,22 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     the final supports. Particles whose h grows more (rare) go through :func:`solve_h`, and the lists are
     then searched again.
 
-    ``tree`` must hold the current positions (its ``hmax`` is refitted here). Returns (offs, nbr) in the
-    order of ``targets``.
+    ``factor`` (per target, default SEARCH_FACTOR) widens the search of each target: h may grow by that
+    much before the slower path is needed (block steps pass the growth of the particle's last step). Only
+    the targets' h can change, so the other particles enter with their own support. ``tree`` must hold
+    the current positions (its ``hmax`` is refitted here). Returns (offs, nbr) in the order of ``targets``.
     """
     from .neighbours import group_candidates, grouped, leaf_groups, select_pairs, unsort_lists
 
     box = np.asarray(box, dtype=np.float64)
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     rsup = support(kk)
-    tree.refit(h)
+    hs = h.copy()  # the largest h each particle may reach here
+    hs[targets] *= SEARCH_FACTOR if factor is None else factor
+    tree.refit(hs)
     order, st, gstart = leaf_groups(tree, targets)
-    radius = rsup * SEARCH_FACTOR * h[st]
-    coffs, cand = group_candidates(st, gstart, radius, rsup * SEARCH_FACTOR, *tree.arrays(), h)
+    radius = rsup * hs[st]
+    coffs, cand = group_candidates(st, gstart, radius, rsup, *tree.arrays(), hs)
     hout = np.empty(len(st))
     status = np.zeros(len(st), np.int8)
     _solve_h_groups(st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status)
@@ -231,33 +235,61 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     offs_s, nbr_s = select_pairs(st, gstart, coffs, cand, pos, box, h, rsup * h[st], rsup)
     offs, nbr = unsort_lists(order, offs_s, nbr_s)
     if len(grow):
-        # only the growers and the targets within their (new) support can miss pairs: the growers'
-        # symmetric lists name exactly those; search their lists again and splice them in
+        # only the growers and the targets within their (new) support can miss pairs, and those only
+        # pairs with a grower: the growers' symmetric lists name exactly these. The growers take their
+        # new lists; every other target gets the growers it lacks appended.
         go, gn = grouped(tree, h, grow, rsup * h[grow], rsup)
         where = np.full(len(h), -1, np.int64)
         where[targets] = np.arange(len(targets))
-        hit = np.unique(np.concatenate([grow, gn]))
-        hit = hit[where[hit] >= 0]
-        ho, hn = grouped(tree, h, hit, rsup * h[hit], rsup)
-        slot = np.full(len(targets), -1, np.int64)
-        slot[where[hit]] = np.arange(len(hit))
-        offs, nbr = _splice(offs, nbr, ho, hn, slot)
+        offs, nbr = _repair(offs, nbr, where, grow, go, gn)
     return offs, nbr
 
 
 @nb.njit(cache=True)
-def _splice(offs, nbr, offs_b, nbr_b, slot):
-    """CSR lists where target t takes list slot[t] of (offs_b, nbr_b) if slot[t] >= 0, else its own."""
-    nt = slot.shape[0]
+def _repair(offs, nbr, where, grow, go, gn):
+    """Lists of the targets after some h grew past their search radius: grower k (row where[grow[k]])
+    takes its list go/gn; every target t = where[j] in a grower's list that lacks the grower gets it
+    appended. Serial (deterministic)."""
+    nt = offs.shape[0] - 1
+    slot = np.full(nt, -1, np.int64)
+    for k in range(grow.shape[0]):
+        slot[where[grow[k]]] = k
+    extra = np.zeros(nt, np.int64)
+    add = np.zeros(gn.shape[0], np.bool_)  # entry (g -> j) of the growers' lists to append to j's list
+    for k in range(grow.shape[0]):
+        g = grow[k]
+        for e in range(go[k], go[k + 1]):
+            t = where[gn[e]]
+            if t < 0 or slot[t] >= 0:  # not a target, or a grower itself (its list is replaced)
+                continue
+            found = False
+            for q in range(offs[t], offs[t + 1]):
+                if nbr[q] == g:
+                    found = True
+                    break
+            if not found:
+                add[e] = True
+                extra[t] += 1
     new = np.zeros(nt + 1, np.int64)
     for t in range(nt):
         b = slot[t]
-        new[t + 1] = new[t] + (offs_b[b + 1] - offs_b[b] if b >= 0 else offs[t + 1] - offs[t])
+        n_own = go[b + 1] - go[b] if b >= 0 else offs[t + 1] - offs[t]
+        new[t + 1] = new[t] + n_own + extra[t]
     out = np.empty(new[-1], np.int64)
+    fill = np.zeros(nt, np.int64)
     for t in range(nt):
         b = slot[t]
         if b >= 0:
-            out[new[t]:new[t + 1]] = nbr_b[offs_b[b]:offs_b[b + 1]]
+            m = go[b + 1] - go[b]
+            out[new[t]:new[t] + m] = gn[go[b]:go[b + 1]]
         else:
-            out[new[t]:new[t + 1]] = nbr[offs[t]:offs[t + 1]]
+            m = offs[t + 1] - offs[t]
+            out[new[t]:new[t] + m] = nbr[offs[t]:offs[t + 1]]
+        fill[t] = new[t] + m
+    for k in range(grow.shape[0]):
+        for e in range(go[k], go[k + 1]):
+            if add[e]:
+                t = where[gn[e]]
+                out[fill[t]] = grow[k]
+                fill[t] += 1
     return new, out

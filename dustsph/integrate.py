@@ -22,7 +22,7 @@ import numpy as np
 
 from . import __version__, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
-from .density import HConvergenceError, compute_densities, neighbours_and_h
+from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h
 from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_coupled_block,
                    implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed
@@ -117,6 +117,7 @@ class Simulation:
         self.timers = {"neighbours+h": 0.0, "density": 0.0, "forces": 0.0, "drag": 0.0, "gravity": 0.0,
                        "kicks+bins": 0.0}
         self.updates = 0  # particle updates: particles receiving new densities and forces
+        self.h_factor = None
         extra = snap.extra or {}
         if "h_guess" in extra and len(extra["h_guess"]) == self.p.n:
             self.p.h[:] = extra["h_guess"]
@@ -128,7 +129,7 @@ class Simulation:
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
     PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
-                    "cs", "pres", "theta")
+                    "cs", "pres", "theta", "h_factor")
 
     def evaluate(self, vpred: np.ndarray, targets: np.ndarray | None = None, tree: Tree | None = None) -> None:
         """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions, for
@@ -154,11 +155,16 @@ class Simulation:
         t0 = _time.perf_counter()
         if tree is None:
             tree = Tree(p.pos, p.h, self.box)
+        if full or self.h_factor is None or len(self.h_factor) != n:
+            self.h_factor = np.full(n, SEARCH_FACTOR)
+        h_before = p.h[targets]
         try:
             self.offs, self.nbr = neighbours_and_h(tree, p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"],
-                                                   kk=self.kk)
+                                                   kk=self.kk, factor=self.h_factor[targets])
         except HConvergenceError as e:
             raise SimulationError(f"t={self.time:.6g}: {e}") from None
+        # next search: allow the growth of this step again (block steps: h changes more over long steps)
+        self.h_factor[targets] = SEARCH_FACTOR * np.clip(p.h[targets] / h_before, 1.0, 1.5)
         t1 = _time.perf_counter()
         per = self.box > 0
         if per.any():

@@ -105,8 +105,10 @@ def test_neighbours_and_h_matches_two_step_solve():
     rng = np.random.default_rng(8)
     pos, h0 = _disc_points(3000, rng)
     box = np.zeros(3)
-    for scale in (1.0, 1.3, 0.7):  # 0.7: guesses too small, h grows beyond the search factor (fallback)
-        ha = h0 * scale
+    some = np.random.default_rng(9).random(len(pos)) < 0.1
+    for scale in (1.0, 1.3, 0.7, "some"):  # 0.7: every guess too small, h grows past the search factor;
+        # "some": 10 % of the guesses too small (their lists are re-searched, their neighbours repaired)
+        ha = h0 * np.where(some, 0.7, 1.0) if scale == "some" else h0 * scale
         hb = ha.copy()
         tree = Tree(pos, ha, box)
         targets = np.arange(len(pos))
@@ -136,4 +138,27 @@ def test_tree_remove_keeps_queries_exact():
     offs, nbr = grouped(tree, h2, targets, 2 * h2, 2.0)
     ref = Tree(pos2, h2, np.zeros(3))
     o2, n2 = symmetric(ref, h2, targets)
+    assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
+
+
+def test_neighbours_and_h_for_an_active_subset():
+    """Block steps: h solved and lists built for a subset, the other particles keeping their h; some guesses
+    too small (growers). Same h and the same neighbour sets as solve_h + symmetric() on that subset."""
+    from dustsph.density import neighbours_and_h, solve_h
+
+    rng = np.random.default_rng(12)
+    pos, h0 = _disc_points(3000, rng)
+    box = np.zeros(3)
+    hb = h0.copy()
+    solve_h(pos, hb, box, np.arange(len(pos)), 1.2, 1e-10)  # converged h for everybody
+    targets = np.sort(rng.choice(len(pos), 700, replace=False))
+    ha = hb.copy()
+    ha[targets[::5]] *= 0.7  # growers
+    hc = ha.copy()
+    tree = Tree(pos, ha, box)
+    offs, nbr = neighbours_and_h(tree, pos, ha, box, targets, 1.2, 1e-10)
+    t2 = solve_h(pos, hc, box, targets, 1.2, 1e-10)
+    t2.refit(hc)
+    o2, n2 = symmetric(t2, hc, targets)
+    np.testing.assert_allclose(ha, hc, rtol=1e-8)
     assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
