@@ -38,7 +38,7 @@ def _ic(n_gas: int, r_in: float, seed: int = 42):
     return add_dust(gas, "1mm", dust_fraction=0.01, grain_density_gcc=1.0)
 
 
-def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, queue) -> None:
+def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, queue, physics=None) -> None:
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     import numba
     import numpy as np
@@ -48,14 +48,15 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
 
     numba.set_num_threads(threads)
     t0 = time.perf_counter()
-    warm = Simulation(_ic(400, r_in, seed=1), {"time_stepping": stepping})  # compile / load the cache
+    physics = {"time_stepping": stepping, **(physics or {})}
+    warm = Simulation(_ic(400, r_in, seed=1), physics)  # compile / load the cache
     for _ in range(2):
         warm.advance(min(warm.timestep(), 2e-3))
     compile_s = time.perf_counter() - t0
     ic = _ic(n_gas, r_in)
     t_end = ic.time + years / units.UTIME_YR
     wall0 = time.perf_counter()
-    sim = Simulation(ic, {"time_stepping": stepping})
+    sim = Simulation(ic, physics)
     cycles = 0
     bins_used = set()
     substeps = 0
@@ -75,14 +76,15 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
          "phases_s": {k: round(v, 3) for k, v in sim.timers.items()},
          "woken": int(sim.stats.get("woken", 0)), "compile_or_cache_load_s": compile_s,
          "accreted": sim.snap.accreted_count.tolist(), "escaped": sim.snap.escaped_count.tolist(),
-         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, "physics": physics}
     queue.put(r)
 
 
-def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block") -> dict:
+def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block",
+             physics: dict | None = None) -> dict:
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
-    proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q))
+    proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q, physics))
     proc.start()
     r = None
     while r is None:
@@ -123,11 +125,15 @@ def main(args) -> None:
     for r_in in radii:
         if not r_in > 0:
             raise ValueError(f"--r-in {r_in!r}: radii must be > 0 au")
+    from .config import apply_settings
+
+    physics: dict = {}
+    apply_settings(getattr(args, "set", None) or [], {}, {}, physics)
     cases = []
     for r_in in radii:
         years = args.years if r_in >= 1.0 else args.years_inner
         for nt in threads:
-            r = run_case(args.n_gas, r_in, years, nt, args.time_stepping)
+            r = run_case(args.n_gas, r_in, years, nt, args.time_stepping, physics)
             cases.append(r)
             if not args.json:
                 print(_describe(r), flush=True)

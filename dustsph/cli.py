@@ -212,6 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--years-inner", type=float, default=10.0, help="disc: simulated years for R_in < 1 au")
     s.add_argument("--n-gas", type=int, default=25000, help="disc: gas particles (as many dust)")
     s.add_argument("--time-stepping", default="block", choices=["block", "global"], help="disc: step scheme")
+    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 

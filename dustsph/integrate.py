@@ -69,6 +69,19 @@ def wake_bins(targets, offs, nbr, bins, n):
     return need
 
 
+@nb.njit(cache=True, parallel=True)
+def _count_outside(pos, r_in, r_out):
+    """Number of particles closer to the star than r_in or farther than r_out."""
+    n = 0
+    r_in2 = r_in * r_in
+    r_out2 = r_out * r_out
+    for i in nb.prange(pos.shape[0]):
+        r2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2]
+        if r2 < r_in2 or r2 > r_out2:
+            n += 1
+    return n
+
+
 @nb.njit(cache=True)
 def _first_nonfinite(a, rows):
     """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1."""
@@ -350,12 +363,13 @@ class Simulation:
         ph = self.phys
         if not ph["gravity"]:
             return
+        r_esc = ph["r_escape"] if ph["r_escape"] > 0 else np.inf
+        if _count_outside(p.pos, float(ph["r_acc"]), float(r_esc)) == 0:  # the usual case, O(N) compiled
+            return
         r = np.sqrt(np.einsum("ij,ij->i", p.pos, p.pos))
         acc = r < ph["r_acc"]
-        esc = (r > ph["r_escape"]) if ph["r_escape"] > 0 else np.zeros(p.n, bool)
+        esc = r > r_esc
         lost = acc | esc
-        if not lost.any():
-            return
         s = self.snap
         for code in (GAS, DUST):
             a = acc & (p.species == code)
