@@ -88,6 +88,11 @@ def drift_free(targets, pos, vel, dt, box):
 
 @nb.njit(cache=True, inline="always")
 def _stumpff(psi):
+    if abs(psi) < 0.1:  # Taylor series; the first term left out is psi^6 / 14! < 1.2e-17
+        return (0.5 + psi * (-1.0 / 24.0 + psi * (1.0 / 720.0 + psi * (-1.0 / 40320.0 + psi * (
+            1.0 / 3628800.0 + psi * (-1.0 / 479001600.0)))))), \
+               (1.0 / 6.0 + psi * (-1.0 / 120.0 + psi * (1.0 / 5040.0 + psi * (-1.0 / 362880.0 + psi * (
+                   1.0 / 39916800.0 + psi * (-1.0 / 6227020800.0))))))
     if psi > 1e-6:
         sp = np.sqrt(psi)
         return (1.0 - np.cos(sp)) / psi, (sp - np.sin(sp)) / (sp * psi)
@@ -124,8 +129,9 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
                 fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0)
     alpha = 2.0 / r0 - v02 / gm
     if alpha > 0.0:  # bound orbit: whole periods change nothing
-        period = 2.0 * np.pi / (sqmu * alpha**1.5)
-        dt = dt - period * np.floor(dt / period)
+        if gm * alpha * alpha * alpha * dt * dt >= 4.0 * np.pi * np.pi:  # dt >= one period
+            period = 2.0 * np.pi / (sqmu * alpha**1.5)
+            dt = dt - period * np.floor(dt / period)
         chi = sqmu * dt * alpha
     else:
         chi = sqmu * dt / r0

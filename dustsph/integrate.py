@@ -431,6 +431,7 @@ class Simulation:
                 vstar = p.vel.copy()
                 vstar[targets] += d[:, None] * self.acc[targets]
                 # inactive partners: their velocity at the current time, moving with their acceleration
+                # (one common substep offset: the longest active tau, exact when all share one bin)
                 s = (k + 1 - (nsub if closing else 0)) * d.max()
                 vfix = vT + s * self.acc
                 vnew, it = implicit_coupled_block(targets, self.offs, self.nbr, p.pos, self.box, self.coef,
@@ -560,8 +561,10 @@ class Simulation:
 
     def _wake(self, active: np.ndarray, T: int, top: int, dtick: float) -> None:
         """Saitoh & Makino: an inactive neighbour j of an active particle in bin b must be in bin >= b - 1;
-        its step is cut to end at the next tick aligned with that bin, and its opening half kick (by half
-        its old step) is corrected to half the new one."""
+        its step is cut to end at the next tick aligned with that bin, and the hydro part of its opening
+        half kick (by half its old step) is corrected to half the new one (the implicit drag part is not
+        redone: for t_s << dt it had already brought the grain to its terminal velocity; in general the
+        closing kick's drag relaxes it again)."""
         need = wake_bins(active, self.offs, self.nbr, self.bins, self.p.n)
         j = np.nonzero(need > self.bins)[0]
         if not len(j):
