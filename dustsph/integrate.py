@@ -767,7 +767,8 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
             except Exception as e:  # pragma: no cover
                 log(f"run summary unavailable: {e}")
         wall = _time.perf_counter() - wall0
-        log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps in {wall:.1f} s; phase times "
+        log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps ({sim.phys['time_stepping']}: a block step is a "
+            f"cycle of individual steps), {sim.updates} particle updates in {wall:.1f} s; phase times "
             + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())
             + f"; drag pairs by regime " + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist()))))
         return final

@@ -22,6 +22,22 @@ import numpy as np
 LEAF = 12
 
 
+@nb.njit(cache=True, inline="always")
+def _bounds(idx, s, e, pos, lo, hi, node):
+    """Tight bounding box of the particles idx[s:e] into lo[node], hi[node] (inverted when empty)."""
+    for k in range(3):
+        lo[node, k] = np.inf
+        hi[node, k] = -np.inf
+    for t in range(s, e):
+        p = idx[t]
+        for k in range(3):
+            x = pos[p, k]
+            if x < lo[node, k]:
+                lo[node, k] = x
+            if x > hi[node, k]:
+                hi[node, k] = x
+
+
 @nb.njit(cache=True)
 def _build(pos, leaf):
     n = pos.shape[0]
@@ -48,17 +64,7 @@ def _build(pos, leaf):
         d = depth[sp]
         s = start[node]
         e = end[node]
-        for k in range(3):
-            lo[node, k] = np.inf
-            hi[node, k] = -np.inf
-        for t in range(s, e):
-            p = idx[t]
-            for k in range(3):
-                x = pos[p, k]
-                if x < lo[node, k]:
-                    lo[node, k] = x
-                if x > hi[node, k]:
-                    hi[node, k] = x
+        _bounds(idx, s, e, pos, lo, hi, node)
         if e - s <= leaf or d >= 120:
             continue
         ax = 0
@@ -123,17 +129,7 @@ def _node_boxes(idx, start, end, left, right, pos, lo, hi):
     nn = start.shape[0]
     for node in nb.prange(nn):
         if left[node] < 0:
-            for k in range(3):
-                lo[node, k] = np.inf
-                hi[node, k] = -np.inf
-            for t in range(start[node], end[node]):
-                p = idx[t]
-                for k in range(3):
-                    x = pos[p, k]
-                    if x < lo[node, k]:
-                        lo[node, k] = x
-                    if x > hi[node, k]:
-                        hi[node, k] = x
+            _bounds(idx, start[node], end[node], pos, lo, hi, node)
     for node in range(nn - 1, -1, -1):
         if left[node] >= 0:
             a = left[node]
@@ -199,89 +195,23 @@ def separation(pos, i, j, box):
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 
-@nb.njit(cache=True, inline="always")
-def _box_dist2(x, lo, hi, box):
-    d2 = 0.0
-    for k in range(3):
-        a = lo[k] - x[k]
-        b = x[k] - hi[k]
-        d = max(a, b, 0.0)
-        L = box[k]
-        if L > 0.0 and d > 0.0:
-            # distance to the interval on a circle of circumference L
-            d1 = max(lo[k] - (x[k] + L), (x[k] + L) - hi[k], 0.0)
-            d3 = max(lo[k] - (x[k] - L), (x[k] - L) - hi[k], 0.0)
-            d = min(d, d1, d3)
-        d2 += d * d
-    return d2
-
-
-@nb.njit(cache=True)
-def _walk(i, xi, rad_i, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, fill):
-    """Count (fill=False) or write into ``out`` the neighbours of point xi.
-
-    mode 0: r < rad_i; mode m > 0: r < max(rad_i, m h_j) (m = kernel support in units of h).
-    """
-    stack = np.empty(256, np.int64)
-    stack[0] = 0
-    sp = 1
-    cnt = 0
-    while sp > 0:
-        sp -= 1
-        node = stack[sp]
-        rr = rad_i
-        if mode > 0:
-            rr = max(rad_i, mode * hmax[node])
-        if _box_dist2(xi, lo[node], hi[node], box) >= rr * rr:
-            continue
-        if left[node] < 0:
-            for t in range(start[node], end[node]):
-                j = idx[t]
-                dx = min_image(xi[0] - pos[j, 0], box[0])
-                dy = min_image(xi[1] - pos[j, 1], box[1])
-                dz = min_image(xi[2] - pos[j, 2], box[2])
-                r2 = dx * dx + dy * dy + dz * dz
-                lim = rad_i
-                if mode > 0:
-                    lim = max(rad_i, mode * h[j])
-                if r2 < lim * lim:
-                    if fill:
-                        out[cnt] = j
-                    cnt += 1
-        else:
-            stack[sp] = left[node]
-            stack[sp + 1] = right[node]
-            sp += 2
-    return cnt
-
-
-@nb.njit(cache=True, parallel=True)
-def _query(targets, xq, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h):
-    nt = targets.shape[0]
-    counts = np.zeros(nt + 1, np.int64)
-    dummy = np.empty(0, np.int64)
-    for t in nb.prange(nt):
-        counts[t + 1] = _walk(targets[t], xq[t], radius[t], mode, pos, box, idx, start, end, left, right, lo,
-                              hi, hmax, h, dummy, False)
-    offs = np.cumsum(counts)
-    nbr = np.empty(offs[-1], np.int64)
-    for t in nb.prange(nt):
-        _walk(targets[t], xq[t], radius[t], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
-              nbr[offs[t]:offs[t + 1]], True)
-    return offs, nbr
+def _per_particle(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray, mode: float):
+    """One walk pair per target: the group walk with groups of one particle (a point box)."""
+    targets = np.ascontiguousarray(targets, dtype=np.int64)
+    single = np.arange(len(targets) + 1, dtype=np.int64)
+    return group_candidates(targets, single, np.ascontiguousarray(radius, dtype=np.float64), float(mode),
+                            *tree.arrays(), h)
 
 
 def gather(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray):
     """CSR lists of all particles within ``radius[t]`` of particle ``targets[t]`` (itself included)."""
-    targets = np.ascontiguousarray(targets, dtype=np.int64)
-    return _query(targets, tree.pos[targets], np.ascontiguousarray(radius, dtype=np.float64), 0, *tree.arrays(),
-                  h)
+    return _per_particle(tree, h, targets, radius, 0.0)
 
 
 def symmetric(tree: Tree, h: np.ndarray, targets: np.ndarray, support: float = 2.0):
     """CSR lists of all j with r_ij < support * max(h_i, h_j) for each target i (itself included)."""
     targets = np.ascontiguousarray(targets, dtype=np.int64)
-    return _query(targets, tree.pos[targets], support * h[targets], float(support), *tree.arrays(), h)
+    return _per_particle(tree, h, targets, support * h[targets], support)
 
 
 @nb.njit(cache=True, inline="always")
