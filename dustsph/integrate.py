@@ -366,25 +366,27 @@ class Simulation:
         r_esc = ph["r_escape"] if ph["r_escape"] > 0 else np.inf
         if _count_outside(p.pos, float(ph["r_acc"]), float(r_esc)) == 0:  # the usual case, O(N) compiled
             return
-        r = np.sqrt(np.einsum("ij,ij->i", p.pos, p.pos))
-        acc = r < ph["r_acc"]
-        esc = r > r_esc
-        lost = acc | esc
+        r2 = np.einsum("ij,ij->i", p.pos, p.pos)
+        acc = r2 < ph["r_acc"] ** 2
+        lost = np.nonzero(acc | (r2 > r_esc**2))[0]  # few: the bookkeeping goes over these alone
         s = self.snap
-        for code in (GAS, DUST):
-            a = acc & (p.species == code)
-            e = esc & (p.species == code) & ~acc
-            s.accreted_mass[code] += p.mass[a].sum()
-            s.accreted_count[code] += int(a.sum())
-            s.escaped_mass[code] += p.mass[e].sum()
-            s.escaped_count[code] += int(e.sum())
-        keep = ~lost
+        for i in lost:
+            code = int(p.species[i])
+            if acc[i]:
+                s.accreted_mass[code] += p.mass[i]
+                s.accreted_count[code] += 1
+            else:
+                s.escaped_mass[code] += p.mass[i]
+                s.escaped_count[code] += 1
+        keep = np.ones(p.n, bool)
+        keep[lost] = False
         self.lost_mask = keep
-        self.p = s.particles = p.select(keep)
+        rows = np.nonzero(keep)[0]
+        self.p = s.particles = p.select(rows)
         for name in self.PER_PARTICLE + self.BLOCK_STATE:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(keep):
-                setattr(self, name, arr[keep])
+                setattr(self, name, arr.take(rows, axis=0))
         if self.p.n == 0:
             raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
 
