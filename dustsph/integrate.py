@@ -142,7 +142,7 @@ class Simulation:
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
     PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
-                    "cs", "pres", "theta", "h_factor")
+                    "cs", "pres", "theta", "h_factor", "omega_h")
 
     def evaluate(self, vpred: np.ndarray, targets: np.ndarray | None = None, tree: Tree | None = None) -> None:
         """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions, for
@@ -191,7 +191,11 @@ class Simulation:
         self.rho_gas_at[targets] = rho_g[targets]
         self.rho_dust_at[targets] = rho_d[targets]
         p.rho[targets] = np.where(gas[targets], rho_g[targets], rho_d[targets])
-        omega = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)  # used at targets only
+        if full or not ph["gradh"]:
+            self.omega_h = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)
+        else:  # grad-h factors of the inactive neighbours: from their last update
+            self.omega_h[targets] = 1.0 + p.h[targets] / (3.0 * p.rho[targets]) * drho_dh[targets]
+        omega = self.omega_h
         if full:
             self.cs = sound_speed(p.pos, ph)
             self.pres = np.where(gas, self.cs * self.cs * self.rho_gas_at, 0.0)
@@ -294,14 +298,18 @@ class Simulation:
         return dt
 
     def timestep(self) -> float:
-        """The global step (BF05): the smallest particle limit, or the largest block step (time_stepping
-        block: the cycle length, cut to dt_max)."""
+        """The global step (BF05): the smallest particle limit; with block steps the cycle length, the
+        largest dt_min 2^k not above the largest limit (at most 2^MAX_SPAN dt_min)."""
         ph = self.phys
         if ph["dt_fixed"] > 0:
             return float(ph["dt_fixed"])
         dt = self.particle_timesteps()
         if ph["time_stepping"] == "block":
-            return float(min(dt.max(), dt.min() * 2.0**MAX_SPAN))
+            # anchored at the smallest step: dt_min 2^k <= dt_max, so the particles with the smallest limit
+            # get exactly that step (never less than the global step) and the others the power of 2 below
+            lo, hi = float(dt.min()), float(dt.max())
+            k = min(int(math.floor(math.log2(hi / lo) + 1e-12)), MAX_SPAN) if hi > lo else 0
+            return lo * 2.0**k
         return float(dt.min())
 
     def ts_min(self) -> float:

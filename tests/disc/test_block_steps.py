@@ -3,9 +3,9 @@ R_in = 5 au, H/R = 0.1 so that the outer disc is resolved, 1 mm grains added on 
 orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mass per annulus) agree within
 5 % in every radial bin where the gas is resolved (median h < H) and populated. Slow: 2.5 min on 2 threads.
 
-Measured: block steps did 1.73 million particle updates against 13.5 million for the global step; in the
-resolved bins (88-237 au) Sigma block / global - 1 = +1.4, -1.6, -0.8, +0.2 % (gas) and -1.1, +0.4, +0.4,
--0.1 % (dust). In the unresolved bins inside 70 au (median h/H 1.0-1.3): gas within 4.4 %, dust up to 17 %,
+Measured: block steps did 1.72 million particle updates against 13.5 million for the global step; in the
+resolved bins (63-237 au) Sigma block / global - 1 = +0.2, -2.2, +0.6, -0.5, +0.3 % (gas) and -2.1, -0.1, -0.3,
++0.4, 0.0 % (dust). In the unresolved bins inside 55 au (median h/H 1.1-1.3): gas within 4.6 %, dust up to 20 %,
 where the dust evolution depends on the step size in either scheme (dt_orbit, benchmarks/README.md).
 
 (The mean SPH density of the particles in a bin is no use for this: with 4000 dust particles the dust
