@@ -25,7 +25,7 @@ def _problem(kind: str, n: int):
 
 
 def _time_steps(snap, steps: int) -> dict:
-    sim = Simulation(snap)
+    sim = Simulation(snap, {"time_stepping": "global"})  # per-step phase costs of full evaluations (BF05 step)
     for k in sim.timers:
         sim.timers[k] = 0.0
     dt = sim.timestep()
