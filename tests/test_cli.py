@@ -199,3 +199,15 @@ def test_resume_refuses_other_initial_conditions(mixture_ic, tmp_path):
     dustsph("setup", "dustybox", "--set", "n_x=6", "--set", "vd0=0.5", "-o", other)
     r = dustsph("run", other, "--tmax", 0.2, "--dt-out", 0.1, "-o", tmp_path / "r", "--quiet", check=False)
     assert r.returncode == 2 and "other initial conditions" in r.stderr
+
+
+def test_bench_disc_json_keys():
+    """dustsph bench disc --json: one JSON object with the keys the speed issue asks for (tiny run)."""
+    import json
+
+    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 2, "--threads", 1, "--json")
+    out = json.loads(r.stdout)
+    for key in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads", "peak_rss_mb", "simulated_yr"):
+        assert key in out, key
+    assert out["particle_updates"] >= 600 and out["simulated_yr"] == 2 and out["threads"] == 1
+    assert out["cases"][0]["bin_histogram_last_cycle"] and out["cases"][0]["phases_s"]
