@@ -27,9 +27,9 @@ dust is sparse (tracers), where S_gas (a sum over few dust neighbours) is far fr
 
 Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
-its own 3x3 system exactly. With backreaction the coupled system is solved by conjugate gradients in the
-mass-weighted inner product, and the final update is applied pair by pair, v_i = v*_i - dt (L v1)_i, so
-momentum is conserved to round-off whatever the solver tolerance (the pair-by-pair form of BF05 A.14-A.15).
+its own 3x3 system exactly. With backreaction the coupled system, scaled to (m / dt + m L) v1 = (m / dt) v*
+(symmetric positive definite), is solved by conjugate gradients, and the final update is applied pair by
+pair, v_i = v*_i - dt (L v1)_i, so momentum is conserved to round-off whatever the solver tolerance (the pair-by-pair form of BF05 A.14-A.15).
 Backward Euler is unconditionally stable, never overshoots (the relative velocity keeps its sign), is first
 order in dt and gives the exact terminal velocity dv = t_s (a_d - a_g) for t_s << dt, which the split
 scheme of BF05 A.16 (drag after the kick) does not. Substeps: ceil(dt / (f t_s,min)) (config), as BF05 3.4.
@@ -238,41 +238,10 @@ def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, a
         vout[i, 2] = v[2]
 
 
-def _mdot(m, u, w):
-    """Mass-weighted inner product, summed in a fixed order (thread-count independent)."""
-    return float(np.sum(m * np.einsum("ij,ij->i", u, w)))
-
-
-def implicit_coupled(targets, offs, nbr, pos, box, coef, mass, vstar, dt, rtol=1e-12, maxiter=500):
-    """Solve (I + dt L) v = vstar by CG in the mass-weighted inner product, then return the
-    momentum-conserving pairwise update vstar - dt L v."""
-    n = len(mass)
-    lv = np.zeros((n, 3))
-    x = vstar.copy()
-    apply_operator(targets, offs, nbr, pos, box, coef, x, lv)
-    r = -dt * lv
-    p = r.copy()
-    rr = _mdot(mass, r, r)
-    ref = _mdot(mass, vstar, vstar) + 1e-300
-    it = 0
-    while rr > rtol * rtol * ref and it < maxiter:
-        apply_operator(targets, offs, nbr, pos, box, coef, p, lv)
-        ap = p + dt * lv
-        alpha = rr / _mdot(mass, p, ap)
-        x += alpha * p
-        r -= alpha * ap
-        rr_new = _mdot(mass, r, r)
-        p = r + (rr_new / rr) * p
-        rr = rr_new
-        it += 1
-    apply_operator(targets, offs, nbr, pos, box, coef, x, lv)
-    return vstar - dt * lv, it
-
-
 def implicit_coupled_block(targets, offs, nbr, pos, box, coef, mass, vstar, vfixed, tau, rtol=1e-12,
                            maxiter=500):
-    """Backward-Euler drag with backreaction for the active ``targets`` only (block steps), each over its own
-    tau_t; the inactive partners are held at their velocities ``vfixed``. With D = diag(m / tau) the system
+    """Backward-Euler drag with backreaction for the ``targets`` (all particles for a global step, the active
+    ones with block steps), each over its own tau_t; the other partners are held at their velocities ``vfixed``. With D = diag(m / tau) the system
     (D + m L) v = D v* is symmetric positive definite in the active unknowns (m_i c_ij is symmetric), so
     conjugate gradients solve it; the result is applied as v_i = v*_i - tau_i (L v)_i. Returns the new
     velocities of all particles (only the targets change) and the CG iteration count."""

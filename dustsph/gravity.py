@@ -159,13 +159,6 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
     return x, y, z, fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0
 
 
-@nb.njit(cache=True)
-def kepler_step(r0v, v0v, gm, dt):
-    """Exact two-body propagation of (r0, v0) by dt (arrays of 3; see _kepler)."""
-    x, y, z, vx, vy, vz = _kepler(r0v[0], r0v[1], r0v[2], v0v[0], v0v[1], v0v[2], gm, dt)
-    return np.array([x, y, z]), np.array([vx, vy, vz])
-
-
 @nb.njit(cache=True, parallel=True)
 def drift_kepler(targets, pos, vel, gm, dt):
     """Advance ``targets`` by dt along their exact orbits around the star."""

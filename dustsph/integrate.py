@@ -23,7 +23,7 @@ import numpy as np
 from . import __version__, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
 from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h
-from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled, implicit_coupled_block,
+from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled_block,
                    implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed
 from .forces import hydro_accel
@@ -341,8 +341,8 @@ class Simulation:
             d = tau / nsub
             for _ in range(nsub):
                 vstar = p.vel + d * self.acc
-                vnew, it = implicit_coupled(targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.mass,
-                                            vstar, d)
+                vnew, it = implicit_coupled_block(targets, self.offs, self.nbr, p.pos, self.box, self.coef,
+                                                  p.mass, vstar, vstar, np.full(p.n, d))
                 self.stats["cg_iterations"] = it
                 p.vel[:] = vnew
         self.timers["drag"] += _time.perf_counter() - t0
