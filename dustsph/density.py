@@ -245,11 +245,12 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     return offs, nbr
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _repair(offs, nbr, where, grow, go, gn):
     """Lists of the targets after some h grew past their search radius: grower k (row where[grow[k]])
     takes its list go/gn; every target t = where[j] in a grower's list that lacks the grower gets it
-    appended. Serial (deterministic)."""
+    appended. The growers' part is serial, the copy of every target's list parallel (each target writes
+    its own rows), so the result does not depend on the thread count."""
     nt = offs.shape[0] - 1
     slot = np.full(nt, -1, np.int64)
     for k in range(grow.shape[0]):
@@ -277,7 +278,7 @@ def _repair(offs, nbr, where, grow, go, gn):
         new[t + 1] = new[t] + n_own + extra[t]
     out = np.empty(new[-1], np.int64)
     fill = np.zeros(nt, np.int64)
-    for t in range(nt):
+    for t in nb.prange(nt):
         b = slot[t]
         if b >= 0:
             m = go[b + 1] - go[b]

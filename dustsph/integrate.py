@@ -38,15 +38,16 @@ MAX_BIN = 30  # ticks per block-step cycle: 2^MAX_BIN
 MAX_SPAN = 20  # a cycle spans at most 2^MAX_SPAN of the smallest steps
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def limit_bins(targets, offs, nbr, bins, b):
     """Saitoh & Makino: the new bin b[t] of each target is raised to at least max_j bins[j] - 1 over its
-    neighbours (other targets with their new bins). Serial, so independent of the thread count."""
+    neighbours (other targets with their new bins). One Jacobi sweep: each target reads the bins before
+    the sweep and writes only its own, so the result does not depend on the thread count."""
     nb_ = bins.copy()
-    for t in range(targets.shape[0]):
+    for t in nb.prange(targets.shape[0]):
         nb_[targets[t]] = b[t]
     out = b.copy()
-    for t in range(targets.shape[0]):
+    for t in nb.prange(targets.shape[0]):
         m = out[t]
         for k in range(offs[t], offs[t + 1]):
             bj = nb_[nbr[k]] - 1
@@ -70,12 +71,13 @@ def wake_bins(targets, offs, nbr, bins, n):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_outside(pos, r_in, r_out):
-    """Number of particles closer to the star than r_in or farther than r_out."""
+def _count_outside(pos, rows, r_in, r_out):
+    """Number of particles among ``rows`` closer to the star than r_in or farther than r_out."""
     n = 0
     r_in2 = r_in * r_in
     r_out2 = r_out * r_out
-    for i in nb.prange(pos.shape[0]):
+    for t in nb.prange(rows.shape[0]):
+        i = rows[t]
         r2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2]
         if r2 < r_in2 or r2 > r_out2:
             n += 1
@@ -83,14 +85,57 @@ def _count_outside(pos, r_in, r_out):
 
 
 @nb.njit(cache=True)
-def _first_nonfinite(a, rows):
-    """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1."""
+def _find_outside(pos, rows, r_in, r_out):
+    """The rows closer to the star than r_in or farther than r_out, and whether each is inside r_in."""
+    out = np.empty(rows.shape[0], np.int64)
+    inner = np.empty(rows.shape[0], np.bool_)
+    n = 0
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        r2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2]
+        if r2 < r_in * r_in or r2 > r_out * r_out:
+            out[n] = i
+            inner[n] = r2 < r_in * r_in
+            n += 1
+    return out[:n].copy(), inner[:n].copy()
+
+
+@nb.njit(cache=True, parallel=True)
+def _count_nonfinite(a, rows):
+    n = 0
+    for t in nb.prange(rows.shape[0]):
+        i = rows[t]
+        for k in range(a.shape[1]):
+            if not np.isfinite(a[i, k]):
+                n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _first_nonfinite_serial(a, rows):
     for t in range(rows.shape[0]):
         i = rows[t]
         for k in range(a.shape[1]):
             if not np.isfinite(a[i, k]):
                 return i
     return -1
+
+
+def _first_nonfinite(a, rows):
+    """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1 (a parallel count
+    first: the usual case, all finite, costs one parallel pass)."""
+    if _count_nonfinite(a, rows) == 0:
+        return -1
+    return _first_nonfinite_serial(a, rows)
+
+
+@nb.njit(cache=True, parallel=True)
+def _predict(vel, acc, tick0, tick1, T, dtick, out):
+    """out = vel + acc (T - (tick0 + tick1) / 2) dtick, per particle."""
+    for i in nb.prange(vel.shape[0]):
+        f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
+        for k in range(3):
+            out[i, k] = vel[i, k] + acc[i, k] * f
 
 
 class SimulationError(RuntimeError):
@@ -171,9 +216,10 @@ class Simulation:
         if full or self.h_factor is None or len(self.h_factor) != n:
             self.h_factor = np.full(n, SEARCH_FACTOR)
         h_before = p.h[targets]
+        factor = self.h_factor[targets]
         try:
             self.offs, self.nbr = neighbours_and_h(tree, p.pos, p.h, self.box, targets, ph["hfact"], ph["h_tol"],
-                                                   kk=self.kk, factor=self.h_factor[targets])
+                                                   kk=self.kk, factor=factor)
         except HConvergenceError as e:
             raise SimulationError(f"t={self.time:.6g}: {e}") from None
         # next search: allow the growth of this step again (block steps: h changes more over long steps)
@@ -348,10 +394,11 @@ class Simulation:
         self.timers["drag"] += _time.perf_counter() - t0
 
     def drift(self, dt: float) -> None:
+        """Drift every particle by dt (within a block-step cycle: every live one, see :meth:`_remove_lost`)."""
         p = self.p
         ph = self.phys
         t0 = _time.perf_counter()
-        targets = np.arange(p.n, dtype=np.int64)
+        targets = self._alive if self._alive is not None else np.arange(p.n, dtype=np.int64)
         if ph["gravity"] and ph["gravity_integrator"] == "kepler":
             drift_kepler(targets, p.pos, p.vel, float(ph["M_star"]), dt)
             self.stats["grav_substeps_max"] = 1
@@ -364,37 +411,58 @@ class Simulation:
         else:
             drift_free(targets, p.pos, p.vel, dt, self.box)
         self.timers["gravity"] += _time.perf_counter() - t0
-        self._remove_lost()
+        self._remove_lost(targets)
 
-    def _remove_lost(self) -> None:
+    # inside a block-step cycle the lost particles are only marked dead (dropped from the tree, never active
+    # again, no longer drifted) and the arrays compacted where the tree is rebuilt anyway (see advance_block)
+    _dead = None  # bool per particle, or None: lost particles are removed at once
+    _alive = None  # rows of the live particles while some are dead, else None (all)
+    newly_lost = None  # rows marked dead by the last drift
+
+    def _remove_lost(self, rows: np.ndarray) -> None:
+        """Book the particles among ``rows`` that were accreted (r < r_acc) or escaped (r > r_escape), per
+        species, and remove them (or mark them dead within a block-step cycle)."""
         p = self.p
         ph = self.phys
+        self.newly_lost = None
         if not ph["gravity"]:
             return
         r_esc = ph["r_escape"] if ph["r_escape"] > 0 else np.inf
-        if _count_outside(p.pos, float(ph["r_acc"]), float(r_esc)) == 0:  # the usual case, O(N) compiled
+        if _count_outside(p.pos, rows, float(ph["r_acc"]), float(r_esc)) == 0:  # the usual case, O(N) compiled
             return
-        r2 = np.einsum("ij,ij->i", p.pos, p.pos)
-        acc = r2 < ph["r_acc"] ** 2
-        lost = np.nonzero(acc | (r2 > r_esc**2))[0]  # few: the bookkeeping goes over these alone
+        lost, acc = _find_outside(p.pos, rows, float(ph["r_acc"]), float(r_esc))  # few: book these alone
         s = self.snap
-        for i in lost:
+        for k, i in enumerate(lost):
             code = int(p.species[i])
-            if acc[i]:
+            if acc[k]:
                 s.accreted_mass[code] += p.mass[i]
                 s.accreted_count[code] += 1
             else:
                 s.escaped_mass[code] += p.mass[i]
                 s.escaped_count[code] += 1
-        keep = np.ones(p.n, bool)
-        keep[lost] = False
-        self.lost_mask = keep
+        if self._dead is None:
+            keep = np.ones(p.n, bool)
+            keep[lost] = False
+            self._compact(keep)
+        else:
+            self._dead[lost] = True
+            self.tick1[lost] = 1 << MAX_BIN  # never active again in this cycle
+            self._alive = np.nonzero(~self._dead)[0]
+            self.newly_lost = lost
+            if not len(self._alive):
+                raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
+
+    def _compact(self, keep: np.ndarray) -> None:
+        """Keep the rows where ``keep`` holds, in every per-particle array."""
         rows = np.nonzero(keep)[0]
-        self.p = s.particles = p.select(rows)
+        self.p = self.snap.particles = self.p.select(rows)
         for name in self.PER_PARTICLE + self.BLOCK_STATE:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(keep):
                 setattr(self, name, arr.take(rows, axis=0))
+        if self._dead is not None:
+            self._dead = np.zeros(self.p.n, bool)
+            self._alive = None
         if self.p.n == 0:
             raise SimulationError(f"t={self.time:.6g}: every particle was accreted or escaped")
 
@@ -464,8 +532,9 @@ class Simulation:
 
     def _predicted(self, T: int, dtick: float) -> np.ndarray:
         """Velocities at tick T: v + a (T - t_mid) for particles in the middle of their step."""
-        tmid = 0.5 * (self.tick0 + self.tick1)
-        return self.p.vel + self.acc * ((T - tmid) * dtick)[:, None]
+        out = np.empty_like(self.p.vel)
+        _predict(self.p.vel, self.acc, self.tick0, self.tick1, float(T), dtick, out)
+        return out
 
     def advance_block(self, DT: float) -> None:
         """One cycle of length DT with individual block steps DT / 2^bin (integer ticks, 2^MAX_BIN per cycle).
@@ -481,8 +550,9 @@ class Simulation:
         and their opening half kick. Drag is implicit in the kicks, so it never limits a step. The tree is
         moved in place on every substep and rebuilt after N particle updates, and at the cycle end, where
         the last evaluation is a full one (as in a global step, so a run resumes bitwise at a snapshot).
+        Particles accreted or escaped in a drift are booked at once, dropped from the tree and never active
+        again; they leave the arrays where the tree is rebuilt (a compaction per substep would cost O(N)).
         """
-        ph = self.phys
         top = 1 << MAX_BIN
         dtick = DT / top
         t_start = self.time
@@ -497,27 +567,44 @@ class Simulation:
         self._kick_block(active, 0.5 * (self.tick1 - self.tick0) * dtick, self.p.vel.copy(), closing=False)
         self.timers["kicks+bins"] += _time.perf_counter() - tk0
         self.nsub_last = 0
+        self._dead = np.zeros(self.p.n, bool)
+        self._alive = None
+        try:
+            self._cycle(DT, t_start, top, dtick)
+        finally:
+            if self._dead is not None and self._dead.any():
+                self._compact(~self._dead)
+            self._dead = self._alive = self.newly_lost = None
+        self.nstep += 1
+
+    def _cycle(self, DT: float, t_start: float, top: int, dtick: float) -> None:
+        """The substeps of :meth:`advance_block` after the opening kick. Particles lost in a drift are
+        marked dead and dropped from the tree; the arrays are compacted where the tree is rebuilt."""
+        ph = self.phys
         T = 0
         tree = None
         since_build = 0
         while True:
             Tn = int(self.tick1.min())
-            n_before = self.p.n
             self.drift((Tn - T) * dtick)
-            lost = self.p.n != n_before
-            if lost and tree is not None:
-                tree.remove(self.lost_mask, self.p.pos)
+            if self.newly_lost is not None and tree is not None:
+                keep = np.ones(self.p.n, bool)
+                keep[self.newly_lost] = False
+                tree.remove(keep)
             self._check_finite("drift", state_only=True)
             T = Tn
             self.time = t_start + DT if T == top else t_start + T * dtick
             self.nsub_last += 1
+            rebuild = T == top or tree is None or since_build > self.p.n
+            if rebuild and self._dead.any():
+                self._compact(~self._dead)
             vpred = self._predicted(T, dtick)
             if T == top:
                 self.evaluate(vpred)  # full evaluation (rebuilds the tree, restores the spatial order)
                 active = np.arange(self.p.n, dtype=np.int64)
             else:
                 active = np.nonzero(self.tick1 == T)[0]
-                if tree is None or since_build > self.p.n:
+                if rebuild:
                     tree = Tree(self.p.pos, self.p.h, self.box)
                     since_build = 0
                 else:
@@ -557,7 +644,6 @@ class Simulation:
             vT[active] = p.vel[active]
             self._kick_block(active, 0.5 * (self.tick1[active] - T) * dtick, vT, closing=False)
             self.timers["kicks+bins"] += _time.perf_counter() - tk0
-        self.nstep += 1
 
     def _limit(self, active: np.ndarray, bins: np.ndarray, b: np.ndarray) -> np.ndarray:
         """New bins b of the active particles raised until none is more than one bin above a neighbour

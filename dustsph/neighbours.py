@@ -113,18 +113,20 @@ def _build(pos, leaf):
         lo[:nnode].copy(), hi[:nnode].copy()
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, parallel=True)
 def _node_hmax(idx, start, end, left, right, h):
+    """Largest h in every node: the leaves in parallel, then the internal nodes bottom-up."""
     nn = start.shape[0]
     hmax = np.zeros(nn)
-    for node in range(nn - 1, -1, -1):  # children have larger indices than parents
+    for node in nb.prange(nn):
         if left[node] < 0:
             m = 0.0
             for t in range(start[node], end[node]):
                 if h[idx[t]] > m:
                     m = h[idx[t]]
             hmax[node] = m
-        else:
+    for node in range(nn - 1, -1, -1):  # children have larger indices than parents
+        if left[node] >= 0:
             hmax[node] = max(hmax[left[node]], hmax[right[node]])
     return hmax
 
@@ -164,17 +166,19 @@ class Tree:
     def move(self) -> None:
         _node_boxes(self.idx, self.start, self.end, self.left, self.right, self.pos, self.lo, self.hi)
 
-    def remove(self, keep: np.ndarray, pos: np.ndarray) -> None:
-        """Drop the particles where ``keep`` is False (the arrays are compacted by the caller, so index k
-        becomes cumsum(keep)[k] - 1) without rebuilding: node ranges shrink by the removed slots before them.
-        ``pos`` is the compacted position array; call :meth:`refit` and :meth:`move` afterwards."""
-        newidx = np.cumsum(keep) - 1
+    def remove(self, keep: np.ndarray, pos: np.ndarray | None = None) -> None:
+        """Drop the particles where ``keep`` is False without rebuilding: node ranges shrink by the removed
+        slots before them. With ``pos`` (the compacted position array) the caller has compacted the arrays,
+        so index k becomes cumsum(keep)[k] - 1; without, the indices stay (the dropped rows stay in the
+        caller's arrays, and no query finds them). Call :meth:`refit` and :meth:`move` afterwards."""
         alive = keep[self.idx]
         before = np.concatenate(([0], np.cumsum(~alive)))
         self.start = self.start - before[self.start]
         self.end = self.end - before[self.end]
-        self.idx = newidx[self.idx[alive]]
-        self.pos = pos
+        self.idx = self.idx[alive]
+        if pos is not None:
+            self.idx = (np.cumsum(keep) - 1)[self.idx]
+            self.pos = pos
         self.rank = self.leaf_of = None
         empty = self.end <= self.start
         if np.any(empty):  # a node emptied: give it an inverted box so every walk skips it

@@ -141,6 +141,31 @@ def test_tree_remove_keeps_queries_exact():
     assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
 
 
+def test_tree_remove_in_place_keeps_indices():
+    """Block steps mark accreted particles dead and drop them from the tree, keeping every index: queries find
+    exactly cKDTree's neighbours among the live particles, under their original indices."""
+    from dustsph.neighbours import grouped
+
+    rng = np.random.default_rng(13)
+    pos, h = _disc_points(3000, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    keep = rng.random(len(pos)) > 0.1
+    keep[100:140] = False
+    tree.remove(keep)
+    tree.refit(h)
+    tree.move()
+    live = np.nonzero(keep)[0]
+    offs, nbr = grouped(tree, h, live, 2 * h[live], 2.0)
+    assert not np.isin(nbr, np.nonzero(~keep)[0]).any()
+    ref = cKDTree(pos[live])
+    hl = h[live]
+    for t in range(0, len(live), 7):
+        i = live[t]
+        cand = live[ref.query_ball_point(pos[i], 2 * max(hl.max(), h[i]))]
+        want = {int(j) for j in cand if np.linalg.norm(pos[j] - pos[i]) < 2 * max(h[i], h[j])}
+        assert set(nbr[offs[t]:offs[t + 1]].tolist()) == want
+
+
 def test_neighbours_and_h_for_an_active_subset():
     """Block steps: h solved and lists built for a subset, the other particles keeping their h; some guesses
     too small (growers). Same h and the same neighbour sets as solve_h + symmetric() on that subset."""
