@@ -14,7 +14,8 @@ process (so that its peak RSS is its own) after numba's compilation, done on a s
 apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak RSS,
 and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top level
 (``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``)
-and every case under ``cases``.
+and every case under ``cases``. Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps,
+particle updates, wall time), measured when the run covers 1000 yr and scaled from the run otherwise.
 """
 from __future__ import annotations
 
@@ -77,6 +78,11 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
          "woken": int(sim.stats.get("woken", 0)), "compile_or_cache_load_s": compile_s,
          "accreted": sim.snap.accreted_count.tolist(), "escaped": sim.snap.escaped_count.tolist(),
          "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, "physics": physics}
+    # one orbit at 100 au (1000 yr, BF05's unit of time): measured when the run covers it, else scaled
+    scale = 1000.0 / years
+    r["orbit_100au"] = {"substeps": substeps * scale if stepping == "block" else cycles * scale,
+                        "particle_updates": sim.updates * scale, "wall_s": wall * scale,
+                        "measured_over_yr": years, "scaled": years < 1000.0}
     queue.put(r)
 
 
@@ -102,12 +108,17 @@ def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str 
 def _describe(r: dict) -> str:
     ref = REFERENCE.get(r["R_in_au"], {})
     ph = ", ".join(f"{k} {v:.1f}" for k, v in r["phases_s"].items())
+    o = r["orbit_100au"]
+    block = r["time_stepping"] == "block"
     lines = [f"disc R_in = {r['R_in_au']:g} au, {r['N_gas']} gas + {r['N_dust']} dust, {r['simulated_yr']:g} yr, "
              f"{r['time_stepping']} steps, {r['threads']} threads:",
              f"  wall {r['wall_s']:.1f} s ({r['yr_per_wall_hour']:.0f} yr per wall hour), "
              f"{r['particle_updates']:,} particle updates, {r['updates_per_s_per_core']:,.0f} per s per core",
              f"  {r['cycles']} cycles, {r['substeps']} substeps, bins used {r['bins_used']} "
              f"(last cycle {r['bin_histogram_last_cycle']}), woken {r['woken']}",
+             f"  one orbit at 100 au (1000 yr): {o['substeps']:,.0f} {'substeps' if block else 'steps'}, "
+             f"{o['particle_updates']:,.0f} particle updates, {o['wall_s'] / 60:.1f} min wall"
+             + (f" (scaled from {r['simulated_yr']:g} yr)" if o["scaled"] else ""),
              f"  phases [s]: {ph}", f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
              f"{r['compile_or_cache_load_s']:.1f} s (excluded)"]
     if "wall_s" in ref:

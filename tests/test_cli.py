@@ -211,3 +211,7 @@ def test_bench_disc_json_keys():
         assert key in out, key
     assert out["particle_updates"] >= 600 and out["simulated_yr"] == 2 and out["threads"] == 1
     assert out["cases"][0]["bin_histogram_last_cycle"] and out["cases"][0]["phases_s"]
+    orbit = out["cases"][0]["orbit_100au"]  # the cost of one orbit at 100 au, scaled from the 2 yr run
+    assert orbit["scaled"] and orbit["measured_over_yr"] == 2
+    assert orbit["particle_updates"] == pytest.approx(500 * out["particle_updates"])
+    assert orbit["wall_s"] == pytest.approx(500 * out["wall_s"])
