@@ -867,6 +867,7 @@ def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_override
             f"cycle of individual steps), {sim.updates} particle updates in {wall:.1f} s; phase times "
             + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())
             + f"; drag pairs by regime " + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist()))))
+        _report_resolution(sim, log, "at the end: ")
         return final
     finally:
         log.close()
@@ -914,8 +915,10 @@ def _warn_overdamping(sim: Simulation, log) -> None:
             "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled")
 
 
-def _report_resolution(sim: Simulation, log) -> None:
-    """For discs: h/H per radial bin, where the disc is unresolved (h > H), and alpha_SS ~ zeta h / (10 H)."""
+def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
+    """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H), and the
+    velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
+    SPH disc is hot: its particle noise adds support and a noise viscosity; see tests/disc/test_relaxation.py)."""
     ph = sim.phys
     p = sim.p
     if not ph["gravity"] or ph["eos"] != "power-law":
@@ -927,6 +930,9 @@ def _report_resolution(sim: Simulation, log) -> None:
     omega = np.sqrt(ph["M_star"] / R**3)
     H = sim.cs[gas] / omega
     ratio = p.h[gas] / H
+    vR = (p.pos[gas, 0] * p.vel[gas, 0] + p.pos[gas, 1] * p.vel[gas, 1]) / R
+    sR = vR / sim.cs[gas]
+    sz = p.vel[gas, 2] / sim.cs[gas]
     edges = np.geomspace(max(R.min(), 1e-6), R.max() * (1 + 1e-9), 9)
     rows = []
     for a, b in zip(edges[:-1], edges[1:]):
@@ -935,9 +941,10 @@ def _report_resolution(sim: Simulation, log) -> None:
             continue
         hh = float(np.median(ratio[sel]))
         rows.append(f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
-                    f"alpha_SS {ph['zeta'] * hh / 10:.2g}{' UNRESOLVED' if hh > 1 else ''}")
+                    f"alpha_SS {ph['zeta'] * hh / 10:.2g}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
+                    f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}")
     unres = R[ratio > 1]
-    log("resolution (median h/H per radius): " + "; ".join(rows))
+    log(prefix + "resolution (median h/H per radius; gas velocity dispersion): " + "; ".join(rows))
     if len(unres):
-        log(f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
+        log(prefix + f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
             f"{units.code_to_au(np.percentile(unres, 90)):.3g} au (90th percentile)")

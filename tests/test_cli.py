@@ -56,6 +56,13 @@ def test_disc_thread_count_independence(tmp_path):
     dustsph("setup", "disc", "--set", "N_gas=800", "--set", "R_in_au=20", "-o", ic)
     relaxed = tmp_path / "relaxed.h5"
     dustsph("relax", ic, "--duration", "0.05orbits", "--dt-out", "0.05orbits", "-o", relaxed, "--quiet")
+    # the run log reports h/H, alpha_SS and the gas velocity dispersion per radius at the start and the end
+    log = (tmp_path / "relaxed_run" / "run.log").read_text().splitlines()
+    start = next(ln for ln in log if "] resolution (median h/H" in ln)
+    end = next(ln for ln in log if "] at the end: resolution (median h/H" in ln)
+    assert "sigma_R/c_s 0.00, sigma_z/c_s 0.00" in start  # the set-up: Keplerian, no vertical motion
+    disp = [float(x.split(",")[0]) for x in end.split("sigma_R/c_s ")[1:]]
+    assert len(disp) >= 4 and max(disp) > 0.01
     dic = tmp_path / "dust.h5"
     dustsph("add-dust", relaxed, "--grain-size", "1mm", "-o", dic)
     for n in (1, 2):
