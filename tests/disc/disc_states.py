@@ -1,0 +1,93 @@
+"""Helpers of the BF05 disc checks (see conftest.py for the discs).
+
+The relaxed discs and the dust runs take minutes to an hour each. With ``DUSTSPH_TEST_CACHE=DIR`` their end
+states are kept in DIR under names that hold the parameters and a hash of the dustsph source code, so a rerun
+of the checks with unchanged code reuses them and any change of the code recomputes them. Without it every
+session recomputes.
+"""
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+
+import dustsph
+from dustsph import setups, units
+from dustsph.dust import add_dust
+from dustsph.integrate import Simulation
+from dustsph.io import read_snapshot, write_snapshot
+
+ORBIT = 2 * np.pi  # one orbit at 100 au in code units (1000 yr)
+
+
+def _code_hash() -> str:
+    h = hashlib.sha256()
+    root = Path(dustsph.__file__).parent
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def _cached(name: str, compute):
+    """The Snapshot ``compute()`` returns, kept under DUSTSPH_TEST_CACHE when that is set."""
+    cache = os.environ.get("DUSTSPH_TEST_CACHE")
+    if not cache:
+        return compute()
+    path = Path(cache) / f"{name}_{_code_hash()}.h5"
+    if path.is_file():
+        return read_snapshot(path, restart=True)
+    snap = compute()
+    write_snapshot(path, snap)
+    return read_snapshot(path, restart=True)
+
+
+def evolve(sim, duration):
+    t_end = sim.time + duration
+    while sim.time < t_end - 1e-9 * t_end:
+        sim.advance(min(sim.timestep(), t_end - sim.time))
+    return sim
+
+
+def relaxed_disc(settings: list[str]):
+    """Snapshot of the gas disc ``settings`` (setup keys) after 8 orbits at 100 au."""
+    def compute():
+        snap = setups.make("disc", settings)
+        sim = evolve(Simulation(snap), 8 * ORBIT)
+        return sim.snapshot(snap.config)
+    return _cached("relaxed_" + "_".join(s.replace("=", "") for s in settings), compute)
+
+
+def dust_run(relaxed, tag: str, grain: str, duration: float):
+    """(injected Particles, Simulation at ``duration`` after injection) for 1 % dust of ``grain`` on the
+    relaxed gas (the Simulation rebuilt from the end state: bitwise the state of the run)."""
+    ic = add_dust(relaxed, grain, dust_fraction=0.01)
+    initial = ic.particles.copy()
+
+    def compute():
+        sim = evolve(Simulation(ic), duration)
+        return sim.snapshot(ic.config)
+    end = _cached(f"dust_{tag}_{grain}_{units.code_to_yr(duration):.0f}yr", compute)
+    return initial, Simulation(end)
+
+
+def radius_au(pos):
+    return units.code_to_au(np.hypot(pos[:, 0], pos[:, 1]))
+
+
+def gas_velocity_at(sim, rows):
+    """SPH interpolation sum_b m_b v_b W(r_ab, h_a) / sum_b m_b W(r_ab, h_a) over the gas neighbours b of
+    each particle a in ``rows`` (M4 kernel; from the lists of the Simulation's last full evaluation)."""
+    p = sim.p
+    offs, nbr = sim.offs, sim.nbr
+    counts = offs[rows + 1] - offs[rows]
+    first = np.repeat(offs[rows] - np.concatenate(([0], np.cumsum(counts)[:-1])), counts)
+    k = first + np.arange(counts.sum())
+    i = np.repeat(rows, counts)
+    j = nbr[k]
+    q = np.linalg.norm(p.pos[i] - p.pos[j], axis=1) / p.h[i]
+    w = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0.0))
+    w = w * p.mass[j] * (p.species[j] == 0)
+    a = np.repeat(np.arange(len(rows)), counts)
+    wsum = np.bincount(a, w, len(rows))
+    return np.stack([np.bincount(a, w * p.vel[j, c], len(rows)) for c in range(3)], axis=1) / wsum[:, None]
