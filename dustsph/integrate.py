@@ -588,9 +588,7 @@ class Simulation:
             Tn = int(self.tick1.min())
             self.drift((Tn - T) * dtick)
             if self.newly_lost is not None and tree is not None:
-                keep = np.ones(self.p.n, bool)
-                keep[self.newly_lost] = False
-                tree.remove(keep)
+                tree.remove(~self._dead)  # the earlier dead are out of the tree already
             self._check_finite("drift", state_only=True)
             T = Tn
             self.time = t_start + DT if T == top else t_start + T * dtick

@@ -13,9 +13,11 @@ import numpy as np
 
 import dustsph
 from dustsph import setups, units
+from dustsph.analysis.interpolate import _w_shape_np
 from dustsph.dust import add_dust
 from dustsph.integrate import Simulation
 from dustsph.io import read_snapshot, write_snapshot
+from dustsph.particles import GAS
 
 ORBIT = 2 * np.pi  # one orbit at 100 au in code units (1000 yr)
 
@@ -86,8 +88,7 @@ def gas_velocity_at(sim, rows):
     i = np.repeat(rows, counts)
     j = nbr[k]
     q = np.linalg.norm(p.pos[i] - p.pos[j], axis=1) / p.h[i]
-    w = np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0.0))
-    w = w * p.mass[j] * (p.species[j] == 0)
+    w = _w_shape_np(q) * p.mass[j] * (p.species[j] == GAS)
     a = np.repeat(np.arange(len(rows)), counts)
     wsum = np.bincount(a, w, len(rows))
     return np.stack([np.bincount(a, w * p.vel[j, c], len(rows)) for c in range(3)], axis=1) / wsum[:, None]
