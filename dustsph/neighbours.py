@@ -8,7 +8,7 @@ bounding box and the largest h inside, so one structure answers both queries:
   from both sides and pair terms are antisymmetric).
 
 Results are compact CSR arrays (``offs`` of length N+1 and ``nbr``). The production path walks the tree once
-(count, then fill) per *group* of targets that share a leaf (:func:`group_candidates`), collecting the
+once per *group* of targets that share a leaf (:func:`group_candidates`), collecting the
 candidates of the group's bounding box, and then tests each target against its group's candidates
 (:func:`select_pairs`): ~LEAF times fewer walks than one per particle, and the same lists in the same order
 (tested). :func:`gather` and :func:`symmetric` are the same walk with groups of one. The tree is built
@@ -241,9 +241,10 @@ def _gap2(alo, ahi, blo, bhi, box):
 
 
 @nb.njit(cache=True)
-def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, fill):
+def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, room):
     """Candidates of a group of targets in the box [glo, ghi] with largest radius grad: every j closer to
-    the box than max(grad, mode h_j) (mode 0: grad). Returns the count; writes them when ``fill``."""
+    the box than max(grad, mode h_j) (mode 0: grad). Returns the count; writes the first ``room`` of them
+    into ``out``."""
     stack = np.empty(256, np.int64)
     stack[0] = 0
     sp = 1
@@ -267,7 +268,7 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
                 pt[1] = pos[j, 1]
                 pt[2] = pos[j, 2]
                 if _gap2(glo, ghi, pt, pt, box) < lim * lim:
-                    if fill:
+                    if cnt < room:
                         out[cnt] = j
                     cnt += 1
         else:
@@ -278,17 +279,16 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
 
 
 @nb.njit(cache=True, parallel=True)
-def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h):
-    """For ``targets`` sorted into groups gstart[g]:gstart[g+1] of particles close in space (one tree leaf
-    each), one tree walk per group (count, then fill) collects every j closer to the group's bounding
-    box than max(R_g, mode h_j), R_g the largest radius in the group (mode 0: R_g). Returns CSR arrays
-    (coffs over groups, cand). The walks are few, one per ~LEAF targets."""
+def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
+                      cap):
+    """See :func:`group_candidates`. One walk per group into a slot of ``cap`` entries; the few groups
+    with more candidates walk again straight into the final array. Returns (coffs, cand, largest count)."""
     ng = gstart.shape[0] - 1
     glo = np.empty((ng, 3))
     ghi = np.empty((ng, 3))
     grad = np.zeros(ng)
     ccount = np.zeros(ng + 1, np.int64)
-    dummy = np.empty(0, np.int64)
+    buf = np.empty(ng * cap, np.int64)
     for g in nb.prange(ng):
         for k in range(3):
             glo[g, k] = np.inf
@@ -300,12 +300,39 @@ def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, l
                 ghi[g, k] = max(ghi[g, k], pos[i, k])
             grad[g] = max(grad[g], radius[t])
         ccount[g + 1] = _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo,
-                                    hi, hmax, h, dummy, False)
+                                    hi, hmax, h, buf[g * cap:(g + 1) * cap], cap)
     coffs = np.cumsum(ccount)
     cand = np.empty(coffs[-1], np.int64)
+    cmax = 0
+    for g in range(ng):
+        cmax = max(cmax, ccount[g + 1])
     for g in nb.prange(ng):
-        _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
-                    cand[coffs[g]:coffs[g + 1]], True)
+        s = coffs[g]
+        n = coffs[g + 1] - s
+        if n <= cap:
+            for k in range(n):
+                cand[s + k] = buf[g * cap + k]
+        else:
+            _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
+                        cand[s:s + n], n)
+    return coffs, cand, cmax
+
+
+_CAP: dict[bool, int] = {}  # slot size per kind of call (groups of one or leaf groups): last largest count + 15 %
+
+
+def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h):
+    """For ``targets`` sorted into groups gstart[g]:gstart[g+1] of particles close in space (one tree leaf
+    each), one tree walk per group collects every j closer to the group's bounding box than
+    max(R_g, mode h_j), R_g the largest radius in the group (mode 0: R_g). Returns CSR arrays (coffs over
+    groups, cand). The walks are few, one per ~LEAF targets, and each runs once: into a slot sized from the
+    previous call's largest count (a group that overflows it walks again; rare). The result does not depend
+    on the slot size."""
+    single = len(gstart) - 1 == len(targets)
+    cap = _CAP.get(single, 64 if single else 512)
+    coffs, cand, cmax = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right,
+                                          lo, hi, hmax, h, cap)
+    _CAP[single] = max(16, int(1.15 * cmax) + 1)
     return coffs, cand
 
 

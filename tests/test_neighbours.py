@@ -187,3 +187,27 @@ def test_neighbours_and_h_for_an_active_subset():
     o2, n2 = symmetric(t2, hc, targets)
     np.testing.assert_allclose(ha, hc, rtol=1e-8)
     assert _csr_sets(offs, nbr) == _csr_sets(o2, n2)
+
+
+@pytest.mark.parametrize("cap", [1, 7, 100000])
+def test_group_walk_result_independent_of_slot_size(cap):
+    """Each group walks once into a slot of the previous call's size; groups that overflow it walk again.
+    The lists do not depend on the slot size (1: every group overflows; 100000: none does)."""
+    from dustsph import neighbours
+    from dustsph.neighbours import grouped
+
+    rng = np.random.default_rng(8)
+    n = 2000
+    pos, h = _disc_points(n, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    targets = np.arange(n)
+    ref = [symmetric(tree, h, t) for t in (targets, targets[::3].copy())]
+    saved = dict(neighbours._CAP)
+    try:
+        for i, t in enumerate((targets, targets[::3].copy())):
+            neighbours._CAP.update({True: cap, False: cap})
+            o, nb_ = grouped(tree, h, t, 2 * h[t], 2.0)
+            assert np.array_equal(o, ref[i][0]) and np.array_equal(nb_, ref[i][1])
+    finally:
+        neighbours._CAP.clear()
+        neighbours._CAP.update(saved)
