@@ -28,6 +28,8 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "damping_gas_only": (False, "apply the damping to gas particles only (a gas column held in equilibrium)"),
     "zeta": (0.1, "artificial viscosity parameter (BF05's zeta, the usual alpha) [-]"),
     "av_beta": (0.0, "quadratic (beta) viscosity on approaching pairs [-]"),
+    "av_switch": ("none", "switch on the beta term: 'none' (beta everywhere) or 'balsara' (beta f_ab, "
+                  "f = |div v| / (|div v| + |curl v|): damps noise and shocks, not the disc's shear)"),
     "av_all_pairs": (True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)"),
     "kernel": ("M4", "SPH kernel: 'M4' cubic spline (BF05, support 2h) or 'M6' quintic (support 3h)"),
     "gradh": (False, "pressure force with grad-h terms, P_i/(Omega_i rho_i^2) grad W(h_i) + (i<->j); else BF05's averaged kernel"),
@@ -65,6 +67,7 @@ CHOICES = {
     "drag_kernel": ("double-hump", "W"),
     "gravity_integrator": ("kepler", "leapfrog"),
     "kernel": ("M4", "M6"),
+    "av_switch": ("none", "balsara"),
     "time_stepping": ("block", "global"),
 }
 

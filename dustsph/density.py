@@ -12,7 +12,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernel import dwk, kernel_dwdhk, kernel_wk, support, wk
+from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
 from .neighbours import Tree, gather, group_coords, min_image, separation
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
@@ -119,7 +119,8 @@ def _solve_h_groups(targets, gstart, coffs, cand, pos, box, hguess, radius, hfac
 
 
 @nb.njit(cache=True, parallel=True)
-def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d, numden, drho_own_dh):
+def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d, numden, drho_own_dh,
+               vgrad, vel, divv, curlv):
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         hi = h[i]
@@ -127,6 +128,11 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
         sd = 0.0
         sn = 0.0
         dh = 0.0
+        dv = 0.0
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        gas_i = species[i] == 0
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             dx, dy, dz, r2 = separation(pos, i, j, box)
@@ -137,12 +143,29 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
                 dh += mass[j] * kernel_dwdhk(r, hi, kk)
             if species[j] == 0:
                 sg += mass[j] * w
+                if vgrad and gas_i and j != i:  # m_j v_ij x / . grad_i W_ij(h_i)
+                    c = mass[j] * kernel_fk(r, hi, kk)
+                    vx = vel[i, 0] - vel[j, 0]
+                    vy = vel[i, 1] - vel[j, 1]
+                    vz = vel[i, 2] - vel[j, 2]
+                    dv -= c * (vx * dx + vy * dy + vz * dz)
+                    cx += c * (vy * dz - vz * dy)
+                    cy += c * (vz * dx - vx * dz)
+                    cz += c * (vx * dy - vy * dx)
             else:
                 sd += mass[j] * w
         rho_g[i] = sg
         rho_d[i] = sd
         numden[i] = sn
         drho_own_dh[i] = dh
+        if vgrad:
+            if gas_i:
+                norm = 1.0 / (sg + hi / 3.0 * dh)  # 1 / (Omega_i rho_i), Omega = 1 + h / (3 rho) d rho / dh
+                divv[i] = dv * norm
+                curlv[i] = np.sqrt(cx * cx + cy * cy + cz * cz) * norm
+            else:
+                divv[i] = 0.0
+                curlv[i] = 0.0
 
 
 def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0):
@@ -182,16 +205,27 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
     return tree
 
 
-def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0):
+def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=None, vgrad=None):
     """rho_gas, rho_dust, number density and d(rho_own)/dh at ``targets`` from neighbour lists that contain
-    every j with r_ij < 2 h_i (the symmetric lists do)."""
+    every j with r_ij < 2 h_i (the symmetric lists do).
+
+    With ``vel`` and ``vgrad = (divv, curlv)`` (arrays of length N), also div v and |curl v| at the gas
+    targets from their gas neighbours, with the particle's own h and grad-h factor (Price 2012, eqs. 103-104):
+    div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a W_ab(h_a)
+    / (Omega_a rho_a), exact for a linear velocity field (0 at dust targets). For Balsara's switch.
+    """
     n = len(mass)
     rho_g = np.zeros(n)
     rho_d = np.zeros(n)
     numden = np.zeros(n)
     drho_dh = np.zeros(n)
+    do = vel is not None
+    if do:
+        divv, curlv = vgrad
+    else:
+        vel, divv, curlv = np.zeros((1, 3)), np.zeros(1), np.zeros(1)
     _densities(np.ascontiguousarray(targets, dtype=np.int64), offs, nbr, pos, np.asarray(box, dtype=np.float64),
-               h, mass, species, kk, rho_g, rho_d, numden, drho_dh)
+               h, mass, species, kk, rho_g, rho_d, numden, drho_dh, do, vel, divv, curlv)
     return rho_g, rho_d, numden, drho_dh
 
 

@@ -11,7 +11,11 @@ linear and angular momentum are conserved to round-off.
 Artificial viscosity (Murray 1996; BF05's zeta is the usual alpha):
 Pi_ab = (-zeta cbar mu_ab + beta mu_ab^2) / rhobar, mu_ab = hbar v_ab.r_ab / (r_ab^2 + eta^2 hbar^2),
 applied to approaching pairs, and also to receding ones when ``av_all_pairs`` (Murray's disc viscosity,
-whose shear viscosity gives alpha_SS ~ zeta h / (10 H)); beta acts on approaching pairs only.
+whose shear viscosity gives alpha_SS ~ zeta h / (10 H)); beta acts on approaching pairs only, multiplied by
+the pair's mean switch value (f_a + f_b) / 2: 1 without a switch, or Balsara's (1995)
+f_a = |div v|_a / (|div v|_a + |curl v|_a + 1e-4 c_a / h_a) (``av_switch = balsara``), which is ~0 in a smooth
+shear flow, so that the beta term damps particle noise and shocks without adding to the disc's shear viscosity
+(unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, ten times BF05's zeta term at h ~ H).
 Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
 """
 from __future__ import annotations
@@ -27,11 +31,11 @@ ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
 
 @nb.njit(cache=True, parallel=True)
 def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pres, cs, theta, inv_rho_int,
-                zeta, beta, all_pairs, gradh, omega, kk, acc, vsig_max):
+                zeta, beta, all_pairs, gradh, omega, kk, acc, vsig_max, fsw):
     """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle.
 
     ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
-    ``theta`` the gas void fraction at gas particles.
+    ``theta`` the gas void fraction at gas particles, ``fsw`` the switch value of the beta term per particle.
     """
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
@@ -70,9 +74,10 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
                     cbar = 0.5 * (cs[i] + cs[j])
                     visc = -zeta * cbar * mu
                     if vdotr < 0.0:
-                        visc += beta * mu * mu
-                        if -mu > vmax:
-                            vmax = -mu
+                        fab = 0.5 * (fsw[i] + fsw[j])
+                        visc += beta * fab * mu * mu
+                        if -fab * mu > vmax:
+                            vmax = -fab * mu
                     term += visc / (0.5 * (ri + rj))
                 c = -mass[j] * (term * fbar + pterm)
             elif si == 0:  # gas i, dust j: mixed pressure on gas (eq. 12)
@@ -86,3 +91,11 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
         acc[i, 1] = ay
         acc[i, 2] = az
         vsig_max[i] = vmax
+
+
+
+def balsara(divv, curlv, cs, h):
+    """Balsara's (1995) switch f = |div v| / (|div v| + |curl v| + 1e-4 c / h) (div v and |curl v| from
+    :func:`dustsph.density.compute_densities`)."""
+    d = np.abs(divv)
+    return d / (d + curlv + 1e-4 * cs / h)

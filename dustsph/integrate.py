@@ -26,7 +26,7 @@ from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighb
 from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled_block,
                    implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed
-from .forces import hydro_accel
+from .forces import balsara, hydro_accel
 from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
 from .kernel import drag_kernel_code, kernel_code, support
@@ -187,7 +187,7 @@ class Simulation:
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
     PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
-                    "cs", "pres", "theta", "h_factor", "omega_h")
+                    "cs", "pres", "theta", "h_factor", "omega_h", "fsw")
 
     def evaluate(self, vpred: np.ndarray, targets: np.ndarray | None = None, tree: Tree | None = None) -> None:
         """Neighbours, h, densities, hydro accelerations (and explicit drag) at the current positions, for
@@ -206,6 +206,7 @@ class Simulation:
             self.vel_pred = np.array(vpred, dtype=np.float64, copy=True)
             self.acc = np.zeros((n, 3))
             self.vsig = np.zeros(n)
+            self.fsw = np.ones(n)
             self.trace = np.zeros(n)
             self.kernel_sum = np.zeros(n)
             self.rho_gas_at = np.zeros(n)
@@ -231,8 +232,11 @@ class Simulation:
             if np.any(reach >= 0.5 * self.box[per]):
                 raise SimulationError(f"t={self.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
                                       f"{self.box.tolist()}: use a larger box (more particles across) or a smaller hfact")
+        switch = ph["av_switch"] == "balsara" and ph["av_beta"] > 0
+        vgrad = (np.zeros(n), np.zeros(n)) if switch else None
         rho_g, rho_d, numden, drho_dh = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets,
-                                                          self.offs, self.nbr, self.kk)
+                                                          self.offs, self.nbr, self.kk,
+                                                          vel=vpred if switch else None, vgrad=vgrad)
         gas = p.species == GAS
         self.rho_gas_at[targets] = rho_g[targets]
         self.rho_dust_at[targets] = rho_d[targets]
@@ -253,10 +257,12 @@ class Simulation:
             self.pres[targets] = np.where(gt, ct * ct * self.rho_gas_at[targets], 0.0)
             self.theta[targets] = np.where(gt, 1.0 - self.rho_dust_at[targets] / self.rho_int, 1.0)
         cs, pres, theta = self.cs, self.pres, self.theta
+        if switch:  # Balsara's switch of the beta term at the targets (the others keep theirs)
+            self.fsw[targets] = balsara(vgrad[0][targets], vgrad[1][targets], cs[targets], p.h[targets])
         t3 = _time.perf_counter()
         hydro_accel(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species, self.box, p.rho,
                     pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
-                    bool(ph["gradh"]), omega, self.kk, self.acc, self.vsig)
+                    bool(ph["gradh"]), omega, self.kk, self.acc, self.vsig, self.fsw)
         if ph["omega_z"] > 0:
             self.acc[targets, 2] -= ph["omega_z"] ** 2 * p.pos[targets, 2]
         t4 = _time.perf_counter()

@@ -124,6 +124,8 @@ def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
     (["setup", "box", "--set", "n_x=abc"], "expected a value of type int"),
     (["setup", "box", "--set", "rho=-1"], "rho=-1.0 must be > 0"),
     (["setup", "disc", "--set", "R_in_au=400"], "R_in_au=400.0 must be smaller than R_out_au"),
+    (["setup", "disc", "--set", "av_switch=cullen"], "av_switch='cullen' not allowed; choose one of none, balsara"),
+    (["setup", "disc", "--set", "av_beta=-1"], "av_beta=-1.0 must be >= 0"),
     (["add-dust", "IC", "--grain-size", "1parsec"], "unknown unit"),
 ])
 def test_bad_input_is_a_clear_one_line_error(tmp_path, args, needle):

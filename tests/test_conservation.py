@@ -1,10 +1,13 @@
 """SPH forces conserve linear and angular momentum to round-off on a random gas-dust cloud, and match an
 O(N^2) reference evaluation; with backreaction the drag conserves momentum too."""
 import numpy as np
+import pytest
 
 from dustsph.io import Snapshot
+from dustsph.density import compute_densities
+from dustsph.forces import balsara
 from dustsph.integrate import Simulation
-from dustsph.kernel import kernel_f
+from dustsph.kernel import kernel_dwdh, kernel_f
 from dustsph.particles import Particles
 
 
@@ -30,12 +33,38 @@ def test_momentum_and_angular_momentum_conserved():
     assert np.abs(torque).max() / np.abs(np.cross(p.pos, f)).sum() < 1e-12
 
 
-def test_forces_match_brute_force():
-    sim = Simulation(_cloud(n=300, dust=False))
+def _switch_reference(p, cs):
+    """Balsara's f = |div v| / (|div v| + |curl v| + 1e-4 c / h), O(N^2), with the grad-h factor Omega."""
+    n = p.n
+    d = p.pos[:, None, :] - p.pos[None, :, :]
+    r = np.linalg.norm(d, axis=2)
+    hi = p.h[:, None]
+    inside = (r < 2 * hi) & ~np.eye(n, dtype=bool)
+    F = np.where(inside, np.vectorize(kernel_f)(r, np.broadcast_to(hi, r.shape)), 0.0)
+    dwdh = np.where(r < 2 * hi, np.vectorize(kernel_dwdh)(r, np.broadcast_to(hi, r.shape)), 0.0)
+    omega = 1.0 + p.h / (3.0 * p.rho) * (dwdh * p.mass[None, :]).sum(axis=1)
+    v = p.vel[:, None, :] - p.vel[None, :, :]
+    w = (p.mass[None, :] * F)[:, :, None] * d  # m_j grad_i W_ij(h_i)
+    div = -np.einsum("ijk,ijk->i", v, w) / (omega * p.rho)
+    curl = np.cross(v, w).sum(axis=1) / (omega * p.rho)[:, None]
+    div, curl = np.abs(div), np.linalg.norm(curl, axis=1)
+    return div / (div + curl + 1e-4 * cs / p.h)
+
+
+@pytest.mark.parametrize("switch", ["none", "balsara"])
+def test_forces_match_brute_force(switch):
+    snap = _cloud(n=300, dust=False)
+    snap.config["physics"]["av_switch"] = switch
+    sim = Simulation(snap)
     p = sim.p
     ph = sim.phys
     cs = sim.cs
     P = cs**2 * p.rho
+    fsw = np.ones(p.n)
+    if switch == "balsara":
+        fsw = _switch_reference(p, cs)
+        assert np.allclose(sim.fsw, fsw, rtol=1e-10, atol=1e-14)
+        assert 0.05 < np.median(fsw) < 0.95  # a random velocity field: both div and curl
     ref = np.zeros_like(sim.acc)
     for i in range(p.n):
         for j in range(p.n):
@@ -50,7 +79,8 @@ def test_forces_match_brute_force():
             term = P[i] / p.rho[i] ** 2 + P[j] / p.rho[j] ** 2
             hb = 0.5 * (p.h[i] + p.h[j])
             mu = hb * vr / (r * r + 1e-3 * hb * hb)
-            visc = -ph["zeta"] * 0.5 * (cs[i] + cs[j]) * mu + (ph["av_beta"] * mu * mu if vr < 0 else 0.0)
+            fab = 0.5 * (fsw[i] + fsw[j])
+            visc = -ph["zeta"] * 0.5 * (cs[i] + cs[j]) * mu + (ph["av_beta"] * fab * mu * mu if vr < 0 else 0.0)
             term += visc / (0.5 * (p.rho[i] + p.rho[j]))
             ref[i] -= p.mass[j] * term * fbar * d
     assert np.allclose(sim.acc, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
@@ -67,3 +97,39 @@ def test_backreaction_drag_conserves_momentum_per_step():
     sim.kick(0.05)  # 50 t_s in one implicit kick
     mom1 = (p.mass[:, None] * p.vel).sum(axis=0)
     assert np.abs(mom1 - mom0).max() / scale < 1e-10
+
+
+@pytest.mark.parametrize("field", ["rotation", "shear", "compression"])
+def test_balsara_switch_on_linear_velocity_fields(field):
+    """Inside a lattice the SPH div v and curl v of a linear field v = A r are exact to ~1 %, so Balsara's
+    switch is ~0 for a rigid rotation and a Keplerian-like shear (curl only) and ~1 for a compression."""
+    n1 = 14
+    g = (np.arange(n1) - (n1 - 1) / 2) / n1
+    pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    A = {"rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 0]],
+         "shear": [[0, 0, 0], [-1.5, 0, 0], [0, 0, 0]],
+         "compression": [[-1, 0, 0], [0, -1, 0], [0, 0, -1]]}[field]
+    A = 0.1 * np.array(A, dtype=float)
+    n = len(pos)
+    parts = Particles(pos, pos @ A.T, np.full(n, 1.0 / n), np.full(n, 1.5 / n1), np.zeros(n, np.int8),
+                      np.arange(n))
+    phys = {"cs0": 1e-3, "zeta": 0.1, "av_beta": 2.0, "av_switch": "balsara"}
+    sim = Simulation(Snapshot(parts, config={"physics": phys}))
+    p = sim.p
+    inner = np.all(np.abs(p.pos) < 0.5 - 2.2 * p.h.max(), axis=1)
+    assert inner.sum() > 50
+    div = np.zeros(n)
+    curl = np.zeros(n)
+    compute_densities(p.pos, p.h, p.mass, p.species, sim.box, np.arange(n), sim.offs, sim.nbr, sim.kk,
+                      vel=p.vel, vgrad=(div, curl))
+    f = balsara(div, curl, sim.cs, p.h)
+    d_exact = np.trace(A)
+    c_exact = np.linalg.norm([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
+    scale = max(abs(d_exact), c_exact)
+    assert np.allclose(div[inner], d_exact, atol=0.01 * scale)
+    assert np.allclose(curl[inner], c_exact, atol=0.01 * scale)
+    if field == "compression":
+        assert np.all(f[inner] > 0.99)
+    else:
+        assert np.all(f[inner] < 0.01)
+    assert np.array_equal(sim.fsw[inner], f[inner])  # the Simulation's own

@@ -86,7 +86,8 @@ def validate_config(cfg, schema):
                 raise WorkflowError(f"config error: physics.{k} is not a dustsph physics parameter; allowed: "
                                     + ", ".join(sorted(PHYSICS_PARAMS)))
         managed = {"grain_size_cm": "dust.sizes", "grain_density_gcc": "dust.grain_density_gcc",
-                   "drag_scheme": "dust.drag", "backreaction": "dust.backreaction", "zeta": "disc.zeta"}
+                   "drag_scheme": "dust.drag", "backreaction": "dust.backreaction", "zeta": "disc.zeta",
+                   "av_beta": "disc.av_beta", "av_switch": "disc.av_switch"}
         for k, where in managed.items():
             if k in cfg["physics"]:
                 raise WorkflowError(f"config error: physics.{k}: set it as {where} instead")

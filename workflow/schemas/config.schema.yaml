@@ -107,6 +107,17 @@ properties:
         minimum: 0
         maximum: 10
         default: 0.1
+      av_beta:
+        description: "quadratic viscosity beta on approaching pairs, damps the particle noise (BF05: 0) [-]"
+        type: number
+        minimum: 0
+        maximum: 10
+        default: 2.0
+      av_switch:
+        description: "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)"
+        type: string
+        enum: [balsara, none]
+        default: balsara
       pressure_corrected:
         description: "start with pressure-corrected instead of Keplerian rotation [true/false] (BF05: false)"
         type: boolean
