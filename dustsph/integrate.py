@@ -920,7 +920,8 @@ def _warn_overdamping(sim: Simulation, log) -> None:
 
 
 def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
-    """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H), and the
+    """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
+    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and the
     velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
     SPH disc is hot: its particle noise adds support and a noise viscosity; see tests/disc/test_relaxation.py)."""
     ph = sim.phys
@@ -937,6 +938,7 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     vR = (p.pos[gas, 0] * p.vel[gas, 0] + p.pos[gas, 1] * p.vel[gas, 1]) / R
     sR = vR / sim.cs[gas]
     sz = p.vel[gas, 2] / sim.cs[gas]
+    fsw = sim.fsw[gas]
     edges = np.geomspace(max(R.min(), 1e-6), R.max() * (1 + 1e-9), 9)
     rows = []
     for a, b in zip(edges[:-1], edges[1:]):
@@ -944,8 +946,12 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
         if sel.sum() < 3:
             continue
         hh = float(np.median(ratio[sel]))
+        beta = ""
+        if ph["av_beta"] > 0:
+            f = float(np.mean(fsw[sel]))
+            beta = f" + {9 / (70 * np.pi) * ph['av_beta'] * f * hh * hh:.2g} (beta, switch {f:.2f})"
         rows.append(f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
-                    f"alpha_SS {ph['zeta'] * hh / 10:.2g}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
+                    f"alpha_SS {ph['zeta'] * hh / 10:.2g}{beta}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
                     f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}")
     unres = R[ratio > 1]
     log(prefix + "resolution (median h/H per radius; gas velocity dispersion): " + "; ".join(rows))

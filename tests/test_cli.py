@@ -61,6 +61,7 @@ def test_disc_thread_count_independence(tmp_path):
     start = next(ln for ln in log if "] resolution (median h/H" in ln)
     end = next(ln for ln in log if "] at the end: resolution (median h/H" in ln)
     assert "sigma_R/c_s 0.00, sigma_z/c_s 0.00" in start  # the set-up: Keplerian, no vertical motion
+    assert "(beta, switch 0." in start  # the disc's beta term and its mean Balsara switch per radius
     disp = [float(x.split(",")[0]) for x in end.split("sigma_R/c_s ")[1:]]
     assert len(disp) >= 4 and max(disp) > 0.01
     dic = tmp_path / "dust.h5"
