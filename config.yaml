@@ -17,7 +17,7 @@ disc:
   R0_au: 100.0           # au
   r_acc_au: 8.0          # au, accretion radius (BF05: 0.4 for R_in = 0.5)
   zeta: 0.1              # artificial viscosity (BF05's Murray term, all pairs)
-  av_beta: 2.0           # quadratic viscosity behind the switch: damps particle noise (BF05: 0)
+  av_beta: 1.0           # quadratic viscosity behind the switch: damps particle noise (BF05: 0)
   av_switch: balsara     # balsara or none
   pressure_corrected: false
   seed: 42

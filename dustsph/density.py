@@ -212,7 +212,7 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
     With ``vel`` and ``vgrad = (divv, curlv)`` (arrays of length N), also div v and |curl v| at the gas
     targets from their gas neighbours, with the particle's own h and grad-h factor (Price 2012, eqs. 103-104):
     div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a W_ab(h_a)
-    / (Omega_a rho_a), exact for a linear velocity field (0 at dust targets). For Balsara's switch.
+    / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For Balsara's switch.
     """
     n = len(mass)
     rho_g = np.zeros(n)

@@ -7,10 +7,11 @@ that thickness would have (BF05 section 3.5: the disc is unresolved where h > H)
 c_s = cs0 (R/R0)^-q with cs0 = (H/R)_0 v_K(R0); Keplerian rotation v = sqrt(G M / R) (BF05), or optionally
 corrected for the midplane pressure gradient, v_phi^2 = v_K^2 - c_s^2 (p + q + 3/2).
 
-Viscosity: BF05's Murray (1996) term zeta on all pairs, plus by default a quadratic term beta = 2 behind
-Balsara's switch (a deliberate change from BF05, measured in docs/physics.md): with beta = 0 the low-resolution disc's
-particles keep a velocity dispersion of 0.6-0.8 c_s, whose asymmetric drift spoils the rotation curve; the
-switched beta term brings it to 0.25-0.35 c_s without the shear viscosity an unswitched beta adds.
+Viscosity: BF05's Murray (1996) term zeta on all pairs, plus by default a quadratic term beta = 1 behind
+Balsara's switch (a deliberate change from BF05, measured in docs/physics.md): with beta = 0 the
+low-resolution disc's particles keep a velocity dispersion of 0.6-0.8 c_s, whose asymmetric drift spoils the
+rotation curve; the switched beta term brings it to 0.3-0.4 c_s without most of the shear viscosity an
+unswitched beta adds.
 ``av_beta=0`` gives BF05's scheme.
 """
 from __future__ import annotations
@@ -37,7 +38,7 @@ PARAMS = {
     "r_acc_au": (0.4, "accretion radius of the star [au]"),
     "r_escape_au": (3000.0, "particles beyond this radius are removed and counted as escaped [au]"),
     "zeta": (0.1, "artificial viscosity parameter zeta (BF05) [-]"),
-    "av_beta": (2.0, "quadratic viscosity beta on approaching pairs, damps particle noise (BF05: 0) [-]"),
+    "av_beta": (1.0, "quadratic viscosity beta on approaching pairs, damps particle noise (BF05: 0) [-]"),
     "av_switch": ("balsara", "switch on the beta term: 'balsara' (off in smooth shear) or 'none' [-]"),
     "pressure_corrected": (False, "start with pressure-corrected instead of Keplerian rotation"),
     "seed": (42, "random seed [-]"),

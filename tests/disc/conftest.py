@@ -2,7 +2,7 @@
 100 au (BF05 section 4), built once per test session (or kept with DUSTSPH_TEST_CACHE, see disc_states.py).
 
 M_gas = 0.0099 M_sun, R_out = 300 au, accretion radius 0.4 au, Sigma ~ R^-1.5, c_s ~ R^-0.375, the disc's
-default viscosity (zeta = 0.1 on all pairs, beta = 2 behind Balsara's switch):
+default viscosity (zeta = 0.1 on all pairs, beta = 1 behind Balsara's switch):
 
 - ``relaxed_thick``: N_gas = 25 000 (BF05's low resolution), BF05's R_in = 0.5 au, H/R = 0.1 at 100 au, so that
   part of the disc is resolved (h < H outside ~30 au): the relaxation checks and the 1 um grains;

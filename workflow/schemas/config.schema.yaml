@@ -112,7 +112,7 @@ properties:
         type: number
         minimum: 0
         maximum: 10
-        default: 2.0
+        default: 1.0
       av_switch:
         description: "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)"
         type: string
