@@ -1,9 +1,11 @@
 # BF05's low-resolution study (their Figs. 1, 2, 4): ~25 000 SPH particles, R_in = 0.5 au, 8 orbits of gas
 # relaxation then 8 orbits with dust, all eight grain sizes. A cluster job per size:
 #   snakemake --configfile workflow/presets/paper-lowres.yaml --workflow-profile workflow/profiles/slurm
-# Overlays config.yaml (keys not given here keep the defaults there). With one global time step and
-# R_in = 0.5 au a run takes ~10^6 steps: the runtimes below are first-attempt limits; the SLURM profile
-# retries a timed-out job, which resumes from its last snapshot with twice (then three times) the limit.
+# Overlays config.yaml (keys not given here keep the defaults there). With block time steps (the default)
+# the relaxation took 10 min on one thread of a 2-core laptop and one orbit with dust ~2.5 min on 2 threads
+# (benchmarks/README.md); with BF05's global step (`physics: {time_stepping: global}`) a run takes ~10^6
+# steps. The runtimes below are first-attempt limits for either; the SLURM profile retries a timed-out job,
+# which resumes from its last snapshot with twice (then three times) the limit.
 
 results: results/paper-lowres
 
