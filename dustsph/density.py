@@ -160,7 +160,11 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
         drho_own_dh[i] = dh
         if vgrad:
             if gas_i:
-                norm = 1.0 / (sg + hi / 3.0 * dh)  # 1 / (Omega_i rho_i), Omega = 1 + h / (3 rho) d rho / dh
+                # 1 / (Omega_i rho_i), Omega = 1 + h / (3 rho) d rho / dh; h follows the number density of
+                # both species, so a gas particle among dust alone has Omega -> 0 (its own term only):
+                # then 1 / rho_i (and div v = curl v = 0 without gas neighbours)
+                orho = sg + hi / 3.0 * dh
+                norm = 1.0 / orho if orho > 0.1 * sg else 1.0 / sg
                 divv[i] = dv * norm
                 curlv[i] = np.sqrt(cx * cx + cy * cy + cz * cz) * norm
             else:

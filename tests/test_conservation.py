@@ -133,3 +133,34 @@ def test_balsara_switch_on_linear_velocity_fields(field):
     else:
         assert np.all(f[inner] < 0.01)
     assert np.array_equal(sim.fsw[inner], f[inner])  # the Simulation's own
+
+
+def test_switch_finite_for_a_gas_particle_among_dust_only():
+    """h follows the number density of both species, so a gas particle can have no gas neighbour (decoupled
+    grains left where the gas moved on): the grad-h factor of its gas density is then 0, to round-off or
+    exactly (found as a NaN acceleration in a 10 m disc run). div v, curl v and the switch must stay finite
+    there (0: no gas neighbour), for any h."""
+    from dustsph.kernel import kernel_dwdh, kernel_w
+    from dustsph.neighbours import Tree, symmetric
+
+    rng = np.random.default_rng(2)
+    n = 300
+    hs = np.linspace(0.05, 0.5, 2001)
+    exact = [h for h in hs if kernel_w(0.0, h) + h / 3.0 * kernel_dwdh(0.0, h) == 0.0]
+    assert exact  # an h where the gas particle's Omega rho is exactly 0 (1/0 before the fix)
+    for h0 in (exact[0], 0.1):
+        pos = rng.uniform(-0.5, 0.5, (n, 3))
+        pos[0] = 0.0
+        pos[1:][np.linalg.norm(pos[1:], axis=1) < 2.5 * h0] *= 3.0  # no dust too close: a few dust neighbours
+        species = np.ones(n, np.int8)
+        species[0] = 0
+        h = np.full(n, h0)
+        vel = rng.standard_normal((n, 3))
+        tree = Tree(pos, h, np.zeros(3))
+        offs, nbr = symmetric(tree, h, np.arange(n))
+        div = np.full(n, np.nan)
+        curl = np.full(n, np.nan)
+        compute_densities(pos, h, np.ones(n), species, np.zeros(3), np.arange(n), offs, nbr, 0, vel=vel,
+                          vgrad=(div, curl))
+        assert div[0] == 0.0 and curl[0] == 0.0
+        assert balsara(div[:1], curl[:1], np.ones(1), h[:1])[0] == 0.0
