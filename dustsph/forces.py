@@ -14,8 +14,9 @@ applied to approaching pairs, and also to receding ones when ``av_all_pairs`` (M
 whose shear viscosity gives alpha_SS ~ zeta h / (10 H)); beta acts on approaching pairs only, multiplied by
 the pair's mean switch value (f_a + f_b) / 2: 1 without a switch, or Balsara's (1995)
 f_a = |div v|_a / (|div v|_a + |curl v|_a + 1e-4 c_a / h_a) (``av_switch = balsara``), which is ~0 in a smooth
-shear flow, so that the beta term damps particle noise and shocks without adding to the disc's shear viscosity
-(unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, ten times BF05's zeta term at h ~ H).
+shear flow, so that the beta term damps particle noise and shocks while adding little to the disc's shear
+viscosity (unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, Lodato & Price 2010: 4-8 times BF05's zeta
+term at h ~ H for beta = 1-2).
 Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
 """
 from __future__ import annotations
@@ -91,7 +92,6 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
         acc[i, 1] = ay
         acc[i, 2] = az
         vsig_max[i] = vmax
-
 
 
 def balsara(divv, curlv, cs, h):

@@ -7,7 +7,7 @@ bounding box and the largest h inside, so one structure answers both queries:
 - symmetric: all j with r_ij < 2 max(h_i, h_j) (used by force and drag loops, so that every pair is seen
   from both sides and pair terms are antisymmetric).
 
-Results are compact CSR arrays (``offs`` of length N+1 and ``nbr``). The production path walks the tree once
+Results are compact CSR arrays (``offs`` of length N+1 and ``nbr``). The production path walks the tree
 once per *group* of targets that share a leaf (:func:`group_candidates`), collecting the
 candidates of the group's bounding box, and then tests each target against its group's candidates
 (:func:`select_pairs`): ~LEAF times fewer walks than one per particle, and the same lists in the same order
