@@ -4,10 +4,12 @@ orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mas
 5 % in every radial bin where the gas is resolved (median h < H) and populated. Slow: 2.5 min on 2 threads
 per viscosity: BF05's (zeta = 0.1, beta = 0) and the disc's default (beta = 1 behind Balsara's switch).
 
-Measured with BF05's viscosity: block steps did 1.72 million particle updates against 13.5 million for the global step; in the
-resolved bins (63-237 au) Sigma block / global - 1 = +0.2, -2.2, +0.6, -0.5, +0.3 % (gas) and -2.1, -0.1, -0.3,
-+0.4, 0.0 % (dust). In the unresolved bins inside 55 au (median h/H 1.1-1.3): gas within 4.6 %, dust up to 20 %,
-where the dust evolution depends on the step size in either scheme (dt_orbit, benchmarks/README.md).
+Measured with BF05's viscosity (2026-12-16): block steps did 1.70 million particle updates against 13.7 million
+for the global step; in the resolved bins (88-237 au) Sigma block / global - 1 = -0.4, -1.2, 0.0, +0.2 % (gas)
+and +1.0, -0.8, +0.4, 0.0 % (dust). In the marginal and unresolved bins inside 75 au (median h/H >= 1): gas
+within 4 %, dust -6.9 % at 63 au and up to 26 % further in, where the dust evolution depends on the step size
+in either scheme (dt_orbit, benchmarks/README.md). (An earlier version of the code, same set-up: 1.72 and 13.5
+million updates, dust within 2.2 % at 63-237 au.)
 
 (The mean SPH density of the particles in a bin is no use for this: with 4000 dust particles the dust
 density, from dust neighbours only, follows the clumping of the 1 mm grains, and two global-step runs that
@@ -55,8 +57,8 @@ def _sigma(sim, edges):
     pytest.param("disc-default", marks=pytest.mark.xfail(
         reason="measured 2026-12-16 with the disc's beta = 1 behind Balsara's switch: gas within 1.8 % in the "
                "resolved bins, dust -5.7, +3.3, -3.3, +0.6, 0.0 % (63-237 au): the first, at median h/H = 0.98, "
-               "is 0.7 % outside; not yet known whether that is the chaotic divergence of two noisy runs or an "
-               "effect of the switch values that inactive neighbours keep between their updates", strict=False)),
+               "is 0.7 % outside; with BF05's viscosity the same bin differs by -6.9 % (there median h/H >= 1, so "
+               "it is not checked): the dust at the resolution limit, not the switch", strict=False)),
 ])
 def test_block_steps_match_global_steps(viscosity):
     physics = {"av_beta": 0.0} if viscosity == "bf05" else {}
