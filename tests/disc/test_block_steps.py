@@ -58,7 +58,7 @@ def _sigma(sim, edges):
         reason="measured 2026-12-16 with the disc's beta = 1 behind Balsara's switch: gas within 1.8 % in the "
                "resolved bins, dust -5.7, +3.3, -3.3, +0.6, 0.0 % (63-237 au): the first, at median h/H = 0.98, "
                "is 0.7 % outside; with BF05's viscosity the same bin differs by -6.9 % (there median h/H >= 1, so "
-               "it is not checked): the dust at the resolution limit, not the switch", strict=False)),
+               "it is not checked), which points to the dust at the resolution limit rather than to the switch", strict=False)),
 ])
 def test_block_steps_match_global_steps(viscosity):
     physics = {"av_beta": 0.0} if viscosity == "bf05" else {}
