@@ -70,12 +70,13 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
     assert lost < 0.01 * d0.sum()
 
 
-@pytest.mark.xfail(reason="measured after 8 orbits (N_gas = 25 000, R_in = 5 au): dust-to-gas / 0.01 per cell "
-                   "0.95-1.16 outside 97 au but 1.1-1.6 at 20-97 au (columns 1.33, 1.38, 1.29, 1.20, 1.11 in log bins "
-                   "from 20 au): the gas keeps draining onto the star (2543 gas particles accreted in the 8 orbits, "
-                   "16 dust) through the random walk of its particles (velocity dispersion 0.6-0.8 c_s about the "
-                   "smooth flow, see test_relaxation.py), which the dust, dragged towards the kernel-averaged gas "
-                   "velocity, does not share", strict=False)
+@pytest.mark.xfail(reason="measured after 8 orbits (N_gas = 25 000, R_in = 0.5 au, beta = 1 switched): dust-to-gas "
+                   "/ 0.01 per radial column 1.26, 1.19, 1.19, 1.09, 1.07, 1.01, 1.02, 1.00 in log bins from 20 au; per "
+                   "cell 1.1-1.45 near the midplane and 0.78-0.95 at 1-2 H inside 100 au: the gas particles random-walk "
+                   "through their velocity noise (sigma_R 0.3-0.4 c_s about the smooth flow; 0.6-0.8 with beta = 0, "
+                   "where the columns were 1.1-1.6 inside 97 au), radially onto the star (1200 gas and 321 dust "
+                   "particles accreted in the 8 orbits) and vertically, while the dust, dragged towards the "
+                   "kernel-averaged gas velocity, does not share that numerical diffusion", strict=False)
 def test_1um_dust_follows_the_gas(relaxed_thick):
     _, sim = dust_run(relaxed_thick, "thick", "1um", 8 * ORBIT)
     p = sim.p

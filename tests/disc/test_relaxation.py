@@ -1,13 +1,19 @@
 """BF05 disc relaxation checks (issue 4; slow). The H/R = 0.1 low-resolution disc of conftest.py (N_gas = 25 000,
-R_in = 5 au) relaxed for 8 orbits at 100 au as BF05.
+R_in = 0.5 au, the disc's default viscosity: zeta = 0.1, beta = 1 behind Balsara's switch) relaxed for 8 orbits
+at 100 au as BF05.
 
 Checks: Sigma(R) within 15 % of the initial power law for 20 au < R < 250 au; the vertical profile Gaussian with
 H within 10 % of c_s / Omega where h < H; the gas rotation sub-Keplerian by the pressure-supported amount
 (Takeuchi & Lin 2002) within 25 %.
 
-Measured (2026-12-16): vertical profile H_measured / (c_s / Omega) = 1.048, 1.039, 1.040, 1.044, 1.053 at 50-80,
-80-110, 110-150, 150-200, 200-250 au (h/H 0.87-0.65), fractions within 1 and 2 H 0.64-0.66 and 0.94-0.95
-(Gaussian: 0.683, 0.954). Sigma and rotation: see the xfail reasons. The relaxation takes ~7 min on one thread.
+Measured (2026-12-16): Sigma / power law - 1 = -0.133, -0.007, +0.027, +0.021, -0.004, -0.012, -0.038, -0.118 in
+log bins 20-250 au (14 % of the gas accreted: the unresolved inner disc drains); vertical profile
+H_measured / (c_s / Omega) = 0.972, 0.996, 1.005, 0.993, 1.009, 1.026 at 30-50, 50-80, 80-110, 110-150, 150-200,
+200-250 au (h/H 0.99-0.67), fractions within 1 and 2 H 0.651-0.674 and 0.951-0.977 (Gaussian: 0.683, 0.954);
+rotation deficit 0.01923 against the pressure-supported 0.01757 at 60-200 au (ratio 1.095). With BF05's beta = 0
+the same disc gives Sigma -9.9 % in the first bin but a rotation ratio of 1.32: its particles keep a velocity
+dispersion of 0.6-0.8 c_s, whose asymmetric drift adds to the pressure support (docs/physics.md). The relaxation
+takes ~10 min on one thread.
 """
 import copy
 
@@ -29,17 +35,6 @@ def relaxed(relaxed_thick):
     return snap.config, Simulation(snap)
 
 
-NOISE = ("the relaxed low-resolution disc is dynamically hot: with BF05's viscosity (zeta = 0.1, beta = 0) the gas "
-         "particles keep a velocity dispersion sigma_R = 0.6-0.8 c_s, sigma_z = 0.4-0.5 c_s about the smooth flow "
-         "(measured 1000-8000 yr, at 20-250 au; global steps the same)")
-
-
-@pytest.mark.xfail(reason="measured (N_gas = 25 000, R_in = 5 au, 8 orbits): Sigma / power law - 1 = -0.164, -0.088, "
-                   "-0.070, -0.039, -0.038, -0.032, -0.045, -0.138 in log bins 20-250 au: the unresolved inner disc "
-                   "drains onto the star (5.6 % of the gas accreted) and the depletion has reached 20-27 au; "
-                   + NOISE + ", a noise viscosity far above the AV's alpha_SS ~ 0.01; beta = 2 quiets the noise to "
-                   "0.12 c_s but drains the inner disc faster (-58 % at 17 au after 4000 yr); to be rechecked with "
-                   "R_in = 0.5 au", strict=False)
 def test_surface_density_keeps_power_law(relaxed):
     cfg, sim = relaxed
     cfg = cfg["setup"]
@@ -80,11 +75,6 @@ def test_vertical_profile_gaussian_where_resolved(relaxed):
     assert checked >= 3
 
 
-@pytest.mark.xfail(reason="measured deficit 0.0236 against the pressure-supported 0.0176 (ratio 1.34) at 60-200 au: "
-                   + NOISE + ", whose asymmetric drift (~1.3 sigma_R^2 / v_K^2 = 0.006) adds to the pressure support; "
-                   "the code's own forces (gravity + hydro) give 0.89-1.09 of Takeuchi & Lin there, and with "
-                   "beta = 2 (sigma_R = 0.12 c_s) the measured rotation is 1.08-1.11 of it; at N_gas = 80 000 "
-                   "(sigma_R 0.41-0.63 c_s) 1.14-1.21", strict=False)
 def test_rotation_sub_keplerian_by_pressure_support(relaxed):
     cfg, sim = relaxed
     cfg = cfg["setup"]
