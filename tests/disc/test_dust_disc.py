@@ -52,9 +52,10 @@ def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
 
 
 def test_10m_grains_stay_where_injected(relaxed_bf05):
-    """Measured: median |dR|/R 0.0299 (90th percentile 0.101), 110 of 24 557 grains accreted. The median is set
-    by the epicycles the grains inherit from the velocity noise of the gas particles they were put on
-    (sigma_R ~ 0.6 c_s = 0.03 v_K at H/R = 0.05), not by drag."""
+    """Measured (R_in = 0.5 au, beta = 1 switched): median |dR|/R 0.0183 (90th percentile 0.067), 1 of 22 266
+    grains lost. The median is set by the epicycles the grains inherit from the velocity noise of the gas
+    particles they were put on (sigma_R ~ 0.3-0.4 c_s ~ 0.02 v_K at H/R = 0.05), not by drag; with BF05's
+    beta = 0 (sigma_R ~ 0.6 c_s, R_in = 5 au) it was 0.0299."""
     initial, sim = dust_run(relaxed_bf05, "bf05", "10m", 8 * ORBIT)
     d0 = initial.species == DUST
     R0 = dict(zip(initial.ids[d0].tolist(), np.hypot(initial.pos[d0, 0], initial.pos[d0, 1]).tolist()))
