@@ -923,7 +923,7 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
     with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and the
     velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
-    SPH disc is hot: its particle noise adds support and a noise viscosity; see tests/disc/test_relaxation.py)."""
+    SPH disc is hot: its particle noise adds support and a noise viscosity; see docs/physics.md)."""
     ph = sim.phys
     p = sim.p
     if not ph["gravity"] or ph["eos"] != "power-law":
