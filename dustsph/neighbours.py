@@ -282,7 +282,7 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
 def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
                       cap):
     """See :func:`group_candidates`. One walk per group into a slot of ``cap`` entries; the few groups
-    with more candidates walk again straight into the final array. Returns (coffs, cand, largest count)."""
+    with more candidates walk again straight into the final array. Returns (coffs, cand)."""
     ng = gstart.shape[0] - 1
     glo = np.empty((ng, 3))
     ghi = np.empty((ng, 3))
@@ -303,9 +303,6 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
                                     hi, hmax, h, buf[g * cap:(g + 1) * cap], cap)
     coffs = np.cumsum(ccount)
     cand = np.empty(coffs[-1], np.int64)
-    cmax = 0
-    for g in range(ng):
-        cmax = max(cmax, ccount[g + 1])
     for g in nb.prange(ng):
         s = coffs[g]
         n = coffs[g + 1] - s
@@ -315,10 +312,11 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
         else:
             _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
                         cand[s:s + n], n)
-    return coffs, cand, cmax
+    return coffs, cand
 
 
 _CAP: dict[bool, int] = {}  # slot size per kind of call (groups of one or leaf groups): last largest count + 15 %
+_SLOTS_MAX = 1 << 24  # at most this many slot entries (128 MB) in all: larger groups walk twice
 
 
 def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h):
@@ -326,13 +324,16 @@ def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, l
     each), one tree walk per group collects every j closer to the group's bounding box than
     max(R_g, mode h_j), R_g the largest radius in the group (mode 0: R_g). Returns CSR arrays (coffs over
     groups, cand). The walks are few, one per ~LEAF targets, and each runs once: into a slot sized from the
-    previous call's largest count (a group that overflows it walks again; rare). The result does not depend
-    on the slot size."""
-    single = len(gstart) - 1 == len(targets)
-    cap = _CAP.get(single, 64 if single else 512)
-    coffs, cand, cmax = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right,
-                                          lo, hi, hmax, h, cap)
-    _CAP[single] = max(16, int(1.15 * cmax) + 1)
+    previous call's largest count (+15 %; a group that overflows it walks again, straight into the final
+    array), the slots of all groups together at most _SLOTS_MAX entries (one group of a few huge-h particles
+    must not make the buffer groups x N). The result does not depend on the slot size."""
+    ng = len(gstart) - 1
+    single = ng == len(targets)
+    cap = min(_CAP.get(single, 64 if single else 512), max(16, _SLOTS_MAX // max(ng, 1)))
+    coffs, cand = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right,
+                                    lo, hi, hmax, h, cap)
+    if ng:
+        _CAP[single] = max(16, int(1.15 * np.diff(coffs).max()) + 1)
     return coffs, cand
 
 

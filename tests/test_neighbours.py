@@ -211,3 +211,31 @@ def test_group_walk_result_independent_of_slot_size(cap):
     finally:
         neighbours._CAP.clear()
         neighbours._CAP.update(saved)
+
+
+def test_group_walk_slots_bounded_with_one_huge_group(monkeypatch):
+    """One particle whose h spans the whole cloud (an escaped particle, say) has all N as candidates; sized by
+    it, the slots of all groups would take groups x N entries. Their total is capped (here at 40 per group,
+    below the typical count, so that most groups take the second walk) and the lists stay exact."""
+    from dustsph import neighbours
+    from dustsph.neighbours import grouped, leaf_groups
+
+    rng = np.random.default_rng(9)
+    n = 3000
+    pos, h = _disc_points(n, rng)
+    h[0] = 100.0 * np.abs(pos).max()
+    tree = Tree(pos, h, np.zeros(3))
+    targets = np.arange(n)
+    ref = symmetric(tree, h, targets)
+    ng = len(leaf_groups(tree, targets)[2]) - 1
+    saved = dict(neighbours._CAP)
+    try:
+        grouped(tree, h, targets, 2 * h, 2.0)
+        assert neighbours._CAP[False] > n  # sized by the huge group
+        monkeypatch.setattr(neighbours, "_SLOTS_MAX", 40 * ng)
+        o, nb_ = grouped(tree, h, targets, 2 * h, 2.0)
+        assert np.array_equal(o, ref[0]) and np.array_equal(nb_, ref[1])
+        assert np.diff(o).max() == n  # particle 0 sees everyone
+    finally:
+        neighbours._CAP.clear()
+        neighbours._CAP.update(saved)
