@@ -82,7 +82,7 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
 
 @pytest.mark.xfail(reason="measured after 8 orbits (N_gas = 25 000, R_in = 0.5 au, beta = 1 switched): dust-to-gas "
                    "/ 0.01 per radial column 1.26, 1.19, 1.19, 1.09, 1.07, 1.01, 1.02, 1.00 in log bins from 20 au; per "
-                   "cell 1.1-1.45 near the midplane and 0.78-0.95 at 1-2 H inside 100 au: the gas particles random-walk "
+                   "cell 1.09-1.44 within 0.5 H of the midplane and 0.78-1.13 at 1-2 H: the gas particles random-walk "
                    "through their velocity noise (sigma_R 0.3-0.4 c_s about the smooth flow; 0.6-0.8 with beta = 0, "
                    "where the columns were 1.1-1.6 inside 97 au), radially onto the star (1200 gas and 321 dust "
                    "particles accreted in the 8 orbits) and vertically, while the dust, dragged towards the "
