@@ -14,7 +14,8 @@ For each run (the snapshots of one grain size) :func:`run_summary` measures, at 
 - the resolution: h/H for the gas particles, H = c_s / Omega_K, as the median per radial bin (8 log bins, as the
   run log's resolution line); where the median exceeds 1 the disc's vertical structure is unresolved
   (BF05 section 3.5);
-- the equivalent Shakura-Sunyaev viscosity alpha_SS ~ zeta <h> / (10 H) (PHYSICS.md section 2) per radial bin;
+- the equivalent Shakura-Sunyaev viscosity alpha_SS ~ zeta <h> / (10 H) (PHYSICS.md section 2) per radial bin
+  (the zeta term only: the beta term needs the switch values of the run, which its run log reports);
 - the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price 2012).
 
 Flags (warnings that make a run untrustworthy at a glance) use the thresholds below. :func:`format_summary`
