@@ -9,7 +9,9 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
   grains share, so the fit is to the dust velocity relative to the gas at the grain (SPH-interpolated); the
   plain dust v_z slope is printed too. Measured with the disc's beta = 1 behind Balsara's switch: 100 um 0.796
   (58 307 grains, 20-250 au; plain 0.843; gas rms v_z there 0.12 c_s); 1 mm 1.376 (39 424 grains, 20-195 au;
-  plain 1.215; xfail, see its reason). With BF05's beta = 0: 1 mm 0.940, 100 um 0.769.
+  plain 1.215; xfail, see its reason). With BF05's beta = 0: 1 mm 0.940, 100 um 0.769. Because the 1 mm
+  grains at 1 < mu < 2 are underdamped, not in the strong-drag limit, a second check compares with the same
+  grains as isolated particles and applies Garaud's formula only where those follow it (mu >= 3).
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
@@ -18,8 +20,10 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
 import numpy as np
 import pytest
 
-from disc_states import ORBIT, dust_run, gas_velocity_at
+from disc_states import ORBIT, dust_run, gas_velocity_at, single_grain_vertical
 from dustsph import units
+from dustsph.dust import add_dust
+from dustsph.integrate import Simulation
 from dustsph.particles import DUST, GAS
 
 pytestmark = pytest.mark.slow
@@ -30,34 +34,84 @@ def _omega(sim, pos):
     return R, np.sqrt(sim.phys["M_star"] / R**3)
 
 
-@pytest.mark.parametrize("grain", [
-    pytest.param("1mm", marks=pytest.mark.xfail(
-        reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z 1.215), but 62 % "
-               "of the fit's weight sits at 1 < mu < 2, where the vertical motion is underdamped (Omega t_s > 1/2: "
-               "no terminal velocity, the grains overshoot; slope 1.70 there) and Garaud's strong-drag -z/mu does not "
-               "apply; per bin of mu: 2-3 0.915, 3-5 0.798, 5-10 0.782, 10-100 1.139. With beta = 0 (noisier gas) "
-               "the same fit gave 0.940", strict=False)),
-    "100um",
-])
-def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
-    _, sim = dust_run(relaxed_hires, "hires", grain, units.yr_to_code(400.0))
+def _fit(x, y):
+    """Least-squares slope of y = a x through the origin."""
+    return float(np.sum(x * y) / np.sum(x * x))
+
+
+def _settling_sample(sim):
+    """The dust where the strong-drag comparison is made: mu > 1, resolved (h < H), 20-250 au. Returns the dust
+    rows, Omega and mu there, Garaud's -Omega z / mu (BF05 22) and the dust v_z relative to the gas at the
+    grain (SPH-interpolated)."""
     p = sim.p
     d = np.nonzero(p.species == DUST)[0]
     R, om = _omega(sim, p.pos[d])
     mu = sim.rho_gas_at[d] * sim.cs[d] / (om * sim.s_code * sim.rho_int)  # BF05 (21)
     H = sim.cs[d] / om
     sel = (mu > 1) & (p.h[d] < H) & (R > units.au_to_code(20)) & (R < units.au_to_code(250))
-    x = -om[sel] * p.pos[d[sel], 2] / mu[sel]  # Garaud: v_z = -z / mu in units of 1 / Omega (BF05 22)
-    v_gas = gas_velocity_at(sim, d[sel])[:, 2]
-    y = p.vel[d[sel], 2] - v_gas
-    slope = float(np.sum(x * y) / np.sum(x * x))
-    plain = float(np.sum(x * p.vel[d[sel], 2]) / np.sum(x * x))
-    print(f"{grain}: {sel.sum()} dust particles with mu > 1 and h < H at R = "
-          f"{units.code_to_au(R[sel].min()):.0f}-{units.code_to_au(R[sel].max()):.0f} au; slope of v_z - v_z,gas "
-          f"against -z/mu {slope:.3f} (correlation {np.corrcoef(x, y)[0, 1]:.3f}); of v_z alone {plain:.3f}; "
-          f"rms gas v_z there {np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.cs[d[sel]] ** 2)):.3f} c_s")
-    assert sel.sum() > 2000
+    d, om, mu = d[sel], om[sel], mu[sel]
+    x = -om * p.pos[d, 2] / mu  # Garaud: v_z = -z / mu in units of 1 / Omega (BF05 22)
+    y = p.vel[d, 2] - gas_velocity_at(sim, d)[:, 2]
+    return d, om, mu, x, y
+
+
+@pytest.mark.parametrize("grain", [
+    pytest.param("1mm", marks=pytest.mark.xfail(
+        reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z 1.215); but "
+               "the same grains as isolated particles (z'' = -Omega^2 z - z' / t_s from their injected state, "
+               "test_vz_where_strong_drag_holds) give 1.567: 62 % of the fit's weight sits at 1 < mu < 2, where "
+               "the vertical motion is underdamped (Omega t_s > 1/2: no terminal velocity, the grains overshoot) "
+               "and Garaud's -z/mu does not apply 400 yr after injection. There the simulation gives 1.696 and "
+               "the isolated grains 1.826", strict=False)),
+    "100um",
+])
+def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
+    _, sim = dust_run(relaxed_hires, "hires", grain, units.yr_to_code(400.0))
+    d, om, mu, x, y = _settling_sample(sim)
+    R = np.hypot(sim.p.pos[d, 0], sim.p.pos[d, 1])
+    v_gas = sim.p.vel[d, 2] - y
+    slope = _fit(x, y)
+    print(f"{grain}: {len(d)} dust particles with mu > 1 and h < H at R = "
+          f"{units.code_to_au(R.min()):.0f}-{units.code_to_au(R.max()):.0f} au; slope of v_z - v_z,gas "
+          f"against -z/mu {slope:.3f} (correlation {np.corrcoef(x, y)[0, 1]:.3f}); of v_z alone "
+          f"{_fit(x, sim.p.vel[d, 2]):.3f}; rms gas v_z there "
+          f"{np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.cs[d] ** 2)):.3f} c_s")
+    assert len(d) > 2000
     assert abs(slope - 1) < 0.25
+
+
+@pytest.mark.parametrize("grain", ["1mm", "100um"])
+def test_vz_where_strong_drag_holds(relaxed_hires, grain):
+    """Garaud's v_z = -z/mu (BF05 22) is the strong-drag limit; 400 yr after injecting grains at the gas
+    velocity it holds only where mu is large enough. The reference: the same grains as isolated particles,
+    z'' = -Omega^2 z - z'/t_s(z) from their injected height and velocity in a Gaussian gas at rest
+    (disc_states.single_grain_vertical). Where those have mu >= 3, their own slope against -z/mu is within
+    15 % of one (checked: it makes the region), and there the simulated grains must give a slope within 25 %
+    of one. The isolated grains' slope over all of mu > 1 is printed beside the simulation's.
+    Measured 2026-12-16 (simulation / isolated grains, each binned by its own mu): 1 mm: mu > 1 1.376 / 1.567,
+    mu >= 3 0.816 / 1.048; per mu 1-2 1.696 / 1.826, 2-3 0.915 / 1.688, 3-5 0.798 / 1.106, 5-10 0.782 / 0.984,
+    > 10 1.139 / 0.960. 100 um: mu > 1 0.796 / 1.032, mu >= 3 1.027 / 1.129. The 1 mm grains fall slower than
+    the isolated ones at 2 < mu < 10, where c_s t_s = H / mu < h, the regime in which two-fluid SPH is known to
+    overdamp the drag (docs/physics.md, Drag); that this is the cause is not shown."""
+    duration = units.yr_to_code(400.0)
+    _, sim = dust_run(relaxed_hires, "hires", grain, duration)
+    d, om, mu, x, y = _settling_sample(sim)
+    start = Simulation(add_dust(relaxed_hires, grain, dust_fraction=0.01))
+    z1, v1, mu1 = single_grain_vertical(start, sim.p.ids[d], duration)
+    x1 = -om * z1 / mu1
+    strong, strong1 = mu >= 3, mu1 >= 3
+    ref_all, ref = _fit(x1, v1), _fit(x1[strong1], v1[strong1])
+    got_all, got = _fit(x, y), _fit(x[strong], y[strong])
+    bins = []
+    for a, b in [(1, 2), (2, 3), (3, 5), (5, 10), (10, np.inf)]:
+        s, s1 = (mu > a) & (mu <= b), (mu1 > a) & (mu1 <= b)
+        if s.sum() >= 50 and s1.sum() >= 50:
+            bins.append(f"{a}-{b}: {_fit(x[s], y[s]):.3f} / {_fit(x1[s1], v1[s1]):.3f}")
+    print(f"{grain}: slope against -z/mu, simulation / isolated grains: mu > 1 {got_all:.3f} / {ref_all:.3f}; "
+          f"mu >= 3 {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu " + ", ".join(bins))
+    assert strong.sum() > 2000 and strong1.sum() > 2000
+    assert abs(ref - 1) < 0.15
+    assert abs(got - 1) < 0.25
 
 
 def test_10m_grains_stay_where_injected(relaxed_bf05):
