@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dustsph import setups
-from dustsph.drag import lambda_rho_code, stopping_time
+from dustsph.drag import implicit_dust, lambda_rho_code, stopping_time
 from dustsph.integrate import Simulation
 
 TS = 0.1
@@ -121,3 +121,50 @@ def test_stopping_time_continuous_across_epstein_stokes():
     a, _ = stopping_time(s, rho_int, rho_g, cs, 800 * dv1 * (1 - 1e-9), lam_rho)
     b, _ = stopping_time(s, rho_int, rho_g, cs, 800 * dv1 * (1 + 1e-9), lam_rho)
     assert abs(a / b - 1) < 0.02
+
+
+def _stratified_pairs(seed=0, n_gas=3000, n_dust=60, H=0.05, h=0.03):
+    """Gas in a slab at R = 1 around the midplane with the Gaussian density of a disc of scale height H, grains
+    at 0.5-1.5 H; a CSR list of each grain's gas partners within 2h with stiff, positive pair coefficients
+    (kernel-shaped: the test is about the target velocity the drag relaxes to, not the rate)."""
+    rng = np.random.default_rng(seed)
+    gas = np.column_stack([1.0 + rng.uniform(-0.1, 0.1, n_gas), rng.uniform(-0.1, 0.1, n_gas),
+                           rng.normal(0.0, H, n_gas)])
+    dust = np.column_stack([1.0 + rng.uniform(-0.02, 0.02, n_dust), rng.uniform(-0.02, 0.02, n_dust),
+                            rng.uniform(0.5, 1.5, n_dust) * H * rng.choice([-1.0, 1.0], n_dust)])
+    pos = np.vstack([gas, dust])
+    offs, nbr, coef = [0] * (n_gas + 1), [], []
+    for i in range(n_gas, n_gas + n_dust):
+        r = np.linalg.norm(pos[:n_gas] - pos[i], axis=1)
+        js = np.nonzero((r < 2 * h) & (r > 0))[0]
+        q = r[js] / h
+        nbr.extend(js.tolist())
+        coef.extend((1e6 * q**2 * np.clip(2 - q, 0, None) ** 3).tolist())
+        offs.append(len(nbr))
+    return (pos, np.arange(n_gas, n_gas + n_dust, dtype=np.int64), np.array(offs, np.int64),
+            np.array(nbr, np.int64), np.array(coef))
+
+
+@pytest.mark.xfail(strict=True, reason="known limit (docs/physics.md, Drag): the pair sum gives a stiffly coupled "
+                   "grain 66-91 % of the gas's hold here (h = 0.6 H), -19 to 83 % in the 25 000-particle disc")
+def test_implicit_drag_keeps_grains_with_gas_held_against_vertical_gravity():
+    """Where the star's gravity acts in the drift (the disc), the gas particles' hydro accelerations hold them
+    against its vertical part, a = (0, 0, M z / r^3) at each particle. A stiffly coupled grain's opening half
+    kick should then give it the velocity the gas has at the grain, tau M z_i / r_i^3, or the drift that
+    follows moves it relative to the gas. The pair sum projects the partners' accelerations, which in a
+    stratified disc come mostly from the denser side, nearer the midplane: the grain gets less (measured
+    0.66-0.91 of it here) and falls relative to the gas by ~(Omega dt)^2 / 2 times the shortfall per step."""
+    pos, dust, offs, nbr, coef = _stratified_pairs()
+    n = len(pos)
+    hold = pos[:, 2] / np.linalg.norm(pos, axis=1) ** 3  # M = 1
+    acc = np.zeros((n, 3))
+    acc[:, 2] = hold  # gas in equilibrium
+    acc[dust] = 0.0  # the grains' own (non-drag) acceleration
+    vel = np.zeros((n, 3))
+    tau = np.full(len(dust), 0.05)
+    vout = np.zeros((n, 3))
+    implicit_dust(dust, dust, offs, nbr, pos, np.zeros(3), coef, vel, vel, np.zeros(len(dust)), acc, tau,
+                  np.ones(len(dust), np.int64), vout)
+    ratio = vout[dust, 2] / (tau * hold[dust])
+    print(f"grain's kick / the gas's hold at the grain: {ratio.min():.3f}-{ratio.max():.3f}")
+    assert np.allclose(ratio, 1.0, atol=0.02)

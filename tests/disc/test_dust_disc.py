@@ -135,12 +135,12 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
 
 
 @pytest.mark.xfail(reason="measured after 8 orbits (N_gas = 25 000, R_in = 0.5 au, beta = 1 switched): dust-to-gas "
-                   "/ 0.01 per radial column 1.26, 1.19, 1.19, 1.09, 1.07, 1.01, 1.02, 1.00 in log bins from 20 au; per "
-                   "cell 1.09-1.44 within 0.5 H of the midplane and 0.78-1.13 at 1-2 H: the gas particles random-walk "
-                   "through their velocity noise (sigma_R 0.3-0.4 c_s about the smooth flow; 0.6-0.8 with beta = 0, "
-                   "where the columns were 1.1-1.6 inside 97 au), radially onto the star (1200 gas and 321 dust "
-                   "particles accreted in the 8 orbits) and vertically, while the dust, dragged towards the "
-                   "kernel-averaged gas velocity, does not share that numerical diffusion", strict=False)
+                   "/ 0.01 per cell 1.09-1.44 within 0.5 H of the midplane and 0.78-1.13 at 1-2 H (columns 1.26-1.00 "
+                   "from 20 au). Physical settling would give <= 6 % (mu ~ 1400 at the midplane); the gas cells keep "
+                   "their mass (0.91-1.09 of the injected state at 95-250 au) while the dust's within 1 H gain 9-27 %: the "
+                   "grains settle numerically, within the first few local orbits. Cause (docs/physics.md, Drag, "
+                   "known limit): the pair sum gives a stiffly coupled grain less than the gas's hold against the "
+                   "star's vertical gravity, which acts in the drift", strict=False)
 def test_1um_dust_follows_the_gas(relaxed_thick):
     _, sim = dust_run(relaxed_thick, "thick", "1um", 8 * ORBIT)
     p = sim.p
