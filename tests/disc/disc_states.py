@@ -100,7 +100,7 @@ def single_grain_vertical(start, ids, duration, n_steps=4000):
     profile rho_g(z) = rho_g(z0) exp((z0^2 - z^2) / 2 H^2), from their height and velocity in ``start``
     (t_s Epstein, mu = 1 / (Omega t_s) from the gas density at the grain, BF05 21). Drag backward Euler,
     gravity explicit (semi-implicit Euler): stable for any t_s, and its stiff limit is the terminal velocity
-    -Omega^2 t_s z. Returns (z, v_z, mu) in the order of ``ids``."""
+    -Omega^2 t_s z. Returns (z, v_z, mu, Omega) in the order of ``ids``."""
     p = start.p
     row = {int(i): k for k, i in enumerate(p.ids)}
     d = np.array([row[int(i)] for i in ids], dtype=np.int64)
@@ -117,4 +117,4 @@ def single_grain_vertical(start, ids, duration, n_steps=4000):
     for _ in range(n_steps):
         v = (v - dt * om**2 * z) / (1.0 + dt * om * mu_at(z))
         z = z + dt * v
-    return z, v, mu_at(z)
+    return z, v, mu_at(z), om

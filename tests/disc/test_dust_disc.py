@@ -11,7 +11,7 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
   (58 307 grains, 20-250 au; plain 0.843; gas rms v_z there 0.12 c_s); 1 mm 1.376 (39 424 grains, 20-195 au;
   plain 1.215; xfail, see its reason). With BF05's beta = 0: 1 mm 0.940, 100 um 0.769. Because the 1 mm
   grains at 1 < mu < 2 are underdamped, not in the strong-drag limit, a second check compares with the same
-  grains as isolated particles and applies Garaud's formula only where those follow it (mu >= 3).
+  grains as isolated particles and applies Garaud's formula only where those follow it (mu >= 5).
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
@@ -32,6 +32,9 @@ pytestmark = pytest.mark.slow
 def _omega(sim, pos):
     R = np.hypot(pos[:, 0], pos[:, 1])
     return R, np.sqrt(sim.phys["M_star"] / R**3)
+
+
+MU_STRONG = 5  # where the isolated grains follow Garaud's -z/mu within 15 % in every bin of mu (3-5: 16-20 % off)
 
 
 def _fit(x, y):
@@ -59,10 +62,10 @@ def _settling_sample(sim):
     pytest.param("1mm", marks=pytest.mark.xfail(
         reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z 1.215); but "
                "the same grains as isolated particles (z'' = -Omega^2 z - z' / t_s from their injected state, "
-               "test_vz_where_strong_drag_holds) give 1.567: 62 % of the fit's weight sits at 1 < mu < 2, where "
+               "test_vz_where_strong_drag_holds) give 1.636: 62 % of the fit's weight sits at 1 < mu < 2, where "
                "the vertical motion is underdamped (Omega t_s > 1/2: no terminal velocity, the grains overshoot) "
                "and Garaud's -z/mu does not apply 400 yr after injection. There the simulation gives 1.696 and "
-               "the isolated grains 1.826", strict=False)),
+               "the isolated grains 1.900", strict=False)),
     "100um",
 ])
 def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
@@ -85,21 +88,22 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
     """Garaud's v_z = -z/mu (BF05 22) is the strong-drag limit; 400 yr after injecting grains at the gas
     velocity it holds only where mu is large enough. The reference: the same grains as isolated particles,
     z'' = -Omega^2 z - z'/t_s(z) from their injected height and velocity in a Gaussian gas at rest
-    (disc_states.single_grain_vertical). Where those have mu >= 3, their own slope against -z/mu is within
-    15 % of one (checked: it makes the region), and there the simulated grains must give a slope within 25 %
-    of one. The isolated grains' slope over all of mu > 1 is printed beside the simulation's.
-    Measured 2026-12-16 (simulation / isolated grains, each binned by its own mu): 1 mm: mu > 1 1.376 / 1.567,
-    mu >= 3 0.816 / 1.048; per mu 1-2 1.696 / 1.826, 2-3 0.915 / 1.688, 3-5 0.798 / 1.106, 5-10 0.782 / 0.984,
-    > 10 1.139 / 0.960. 100 um: mu > 1 0.796 / 1.032, mu >= 3 1.027 / 1.129. The 1 mm grains fall slower than
-    the isolated ones at 2 < mu < 10, where c_s t_s = H / mu < h, the regime in which two-fluid SPH is known to
-    overdamp the drag (docs/physics.md, Drag); that this is the cause is not shown."""
+    (disc_states.single_grain_vertical). Where those have mu >= MU_STRONG, their own slope against -z/mu is
+    within 15 % of one (checked: it makes the region), and there the simulated grains must give a slope within
+    25 % of one. The isolated grains' slope over all of mu > 1 and per bin is printed beside the simulation's.
+    Measured 2026-12-16 (simulation / isolated grains, each binned by its own mu): 1 mm: mu > 1 1.376 / 1.636,
+    mu >= 5 0.831 (13 506 grains) / 1.026; per mu 1-2 1.696 / 1.900, 2-3 0.915 / 1.764, 3-5 0.798 / 1.158,
+    5-10 0.782 / 1.032, > 10 1.139 / 1.007. 100 um: mu > 1 0.796 / 1.039, mu >= 5 1.012 (48 167) / 1.069. The
+    1 mm grains fall slower than the isolated ones at 2 < mu < 10, where c_s t_s = H / mu < h, the regime in
+    which two-fluid SPH is known to overdamp the drag (docs/physics.md, Drag); that this is the cause is not
+    shown."""
     duration = units.yr_to_code(400.0)
     _, sim = dust_run(relaxed_hires, "hires", grain, duration)
     d, om, mu, x, y = _settling_sample(sim)
     start = Simulation(add_dust(relaxed_hires, grain, dust_fraction=0.01))
-    z1, v1, mu1 = single_grain_vertical(start, sim.p.ids[d], duration)
-    x1 = -om * z1 / mu1
-    strong, strong1 = mu >= 3, mu1 >= 3
+    z1, v1, mu1, om1 = single_grain_vertical(start, sim.p.ids[d], duration)
+    x1 = -om1 * z1 / mu1
+    strong, strong1 = mu >= MU_STRONG, mu1 >= MU_STRONG
     ref_all, ref = _fit(x1, v1), _fit(x1[strong1], v1[strong1])
     got_all, got = _fit(x, y), _fit(x[strong], y[strong])
     bins = []
@@ -108,7 +112,8 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
         if s.sum() >= 50 and s1.sum() >= 50:
             bins.append(f"{a}-{b}: {_fit(x[s], y[s]):.3f} / {_fit(x1[s1], v1[s1]):.3f}")
     print(f"{grain}: slope against -z/mu, simulation / isolated grains: mu > 1 {got_all:.3f} / {ref_all:.3f}; "
-          f"mu >= 3 {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu " + ", ".join(bins))
+          f"mu >= {MU_STRONG} {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu "
+          + ", ".join(bins))
     assert strong.sum() > 2000 and strong1.sum() > 2000
     assert abs(ref - 1) < 0.15
     assert abs(got - 1) < 0.25
