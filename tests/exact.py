@@ -99,3 +99,20 @@ def settling_grain(z0, times, ts0, H, omega, dt=1e-3):
         t = T
         out.append((y[0].copy(), y[1].copy()))
     return out
+
+
+def settling_grain_stiff(z0, v0, duration, ts0, H, omega, n_steps=4000):
+    """The ODE of :func:`settling_grain`, z'' = -omega^2 z - z' / t_s(z), t_s(z) = ts0 exp(z^2 / 2H^2), from
+    heights z0 and velocities v0, for arrays of grains each with its own ts0, H and omega (a disc), after
+    ``duration``. Semi-implicit Euler: drag backward, gravity explicit, so it is stable for any t_s and its
+    stiff limit is the terminal velocity -omega^2 t_s z (RK4 would need steps below the shortest t_s). First
+    order: steps of omega dt <= 1e-3 agree with settling_grain to ~1e-3 (tests/test_settling.py).
+    Returns (z, v)."""
+    z = np.array(z0, dtype=float)
+    v = np.array(v0, dtype=float) * np.ones_like(z)
+    dt = duration / n_steps
+    for _ in range(n_steps):
+        ts = ts0 * np.exp(np.clip(0.5 * (z / H) ** 2, None, 700.0))
+        v = (v - dt * omega**2 * z) / (1.0 + dt / ts)
+        z = z + dt * v
+    return z, v

@@ -60,7 +60,7 @@ from itertools import pairwise
 
 import numpy as np
 import pytest
-from exact import settling_grain
+from exact import settling_grain, settling_grain_stiff
 
 from dustsph import setups
 from dustsph.dust import add_dust
@@ -236,3 +236,17 @@ def test_1cm_damped_oscillation():
     assert np.all(np.diff(rms) < 0)  # the oscillation is damped...
     assert np.all(np.abs(rms / rms_exact - 1) < 0.1)  # ...at the rate of the exact solution
     assert rms[-1] < 0.8 * rms0
+
+
+@pytest.mark.parametrize("ts0", [0.0595, 5.95])  # Omega t_s0 of 100 um and 1 cm here
+def test_stiff_settling_reference_matches_rk4(ts0):
+    """The semi-implicit single-grain solution used for the disc's grains (tests/disc, any t_s) against the
+    RK4 one of the column tests: heights within 1e-3 H and velocities within 1e-3 of the largest, 0.1-2 H,
+    at Omega t = 0.5 and 3 (measured: 1.4e-4 / 4.4e-4 and 4.7e-4 / 3.5e-4 at most)."""
+    H, om = 0.05, 1.0
+    z0 = np.linspace(0.1, 2.0, 20) * H
+    for t in (0.5, 3.0):
+        (ze, ve), = settling_grain(z0, [t], ts0, H, om)
+        zs, vs = settling_grain_stiff(z0, 0.0, t, ts0, H, om, n_steps=int(np.ceil(t / 1e-3)))
+        assert np.max(np.abs(zs - ze)) < 1e-3 * H
+        assert np.max(np.abs(vs - ve)) < 1e-3 * np.max(np.abs(ve))

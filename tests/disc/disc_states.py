@@ -10,6 +10,7 @@ import os
 from pathlib import Path
 
 import numpy as np
+from exact import settling_grain_stiff
 
 import dustsph
 from dustsph import setups, units
@@ -97,24 +98,17 @@ def gas_velocity_at(sim, rows):
 def single_grain_vertical(start, ids, duration, n_steps=4000):
     """Height and vertical velocity after ``duration`` of the dust particles ``ids`` of the Simulation
     ``start`` as isolated grains: z'' = -Omega^2 z - z' / t_s(z) at fixed R, in gas at rest with the Gaussian
-    profile rho_g(z) = rho_g(z0) exp((z0^2 - z^2) / 2 H^2), from their height and velocity in ``start``
-    (t_s Epstein, mu = 1 / (Omega t_s) from the gas density at the grain, BF05 21). Drag backward Euler,
-    gravity explicit (semi-implicit Euler): stable for any t_s, and its stiff limit is the terminal velocity
-    -Omega^2 t_s z. Returns (z, v_z, mu, Omega) in the order of ``ids``."""
+    profile of scale height H = c_s / Omega (exact.settling_grain_stiff), from their height and velocity in
+    ``start``; t_s Epstein from the gas density at the grain there (mu = 1 / (Omega t_s), BF05 21).
+    Returns (z, v_z, mu, Omega) in the order of ``ids``."""
     p = start.p
     row = {int(i): k for k, i in enumerate(p.ids)}
     d = np.array([row[int(i)] for i in ids], dtype=np.int64)
     R = np.hypot(p.pos[d, 0], p.pos[d, 1])
     om = np.sqrt(start.phys["M_star"] / R**3)
     H = start.cs[d] / om
-    mu0 = start.rho_gas_at[d] * start.cs[d] / (om * start.s_code * start.rho_int)
-    z0 = p.pos[d, 2].copy()
-    z, v = z0.copy(), p.vel[d, 2].copy()
-    dt = duration / n_steps
-
-    def mu_at(z):
-        return mu0 * np.exp(np.clip((z0**2 - z**2) / (2 * H**2), -50.0, 50.0))
-    for _ in range(n_steps):
-        v = (v - dt * om**2 * z) / (1.0 + dt * om * mu_at(z))
-        z = z + dt * v
-    return z, v, mu_at(z), om
+    z0 = p.pos[d, 2]
+    ts0 = start.s_code * start.rho_int / (start.rho_gas_at[d] * start.cs[d]) * np.exp(-0.5 * (z0 / H) ** 2)
+    z, v = settling_grain_stiff(z0, p.vel[d, 2], duration, ts0, H, om, n_steps)
+    mu = 1.0 / (om * ts0 * np.exp(np.clip(0.5 * (z / H) ** 2, None, 700.0)))
+    return z, v, mu, om
