@@ -136,15 +136,26 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
     else:
         chi = sqmu * dt / r0
     sig = rv / sqmu
+    sq = sqmu * dt
+    tol = 1e-15
+    if u * dt * dt < 0.01:
+        # Omega dt < 0.1: start from the series inversion of Kepler's equation to sq^3 (relative error
+        # ~(Omega dt)^3 / 24), so that two Newton steps reach round-off
+        ir0 = 1.0 / r0
+        chi = sq * ir0 * (1.0 + sq * ir0 * (-0.5 * sig * ir0 + sq * ir0 * ir0 * (
+            0.5 * sig * sig * ir0 - (1.0 - alpha * r0) / 6.0)))
+        # Newton converges quadratically: here, after a correction below 1e-9 chi, the error left is
+        # ~(Omega dt) 1e-18 chi, and the next correction, which the test below waits for otherwise, changes nothing
+        tol = 1e-9
     r = r0
     for it in range(100):
         psi = chi * chi * alpha
         c2, c3 = _stumpff(psi)
-        tt = chi**3 * c3 + sig * chi * chi * c2 + r0 * chi * (1.0 - psi * c3)
+        tt = chi * chi * chi * c3 + sig * chi * chi * c2 + r0 * chi * (1.0 - psi * c3)
         r = chi * chi * c2 + sig * chi * (1.0 - psi * c3) + r0 * (1.0 - psi * c2)
-        dchi = (sqmu * dt - tt) / r
+        dchi = (sq - tt) / r
         chi += dchi
-        if abs(dchi) <= 1e-15 * max(abs(chi), 1e-300):
+        if abs(dchi) <= tol * max(abs(chi), 1e-300):
             break
     psi = chi * chi * alpha
     c2, c3 = _stumpff(psi)

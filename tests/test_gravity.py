@@ -42,11 +42,12 @@ def test_kepler_returns_after_whole_periods():
     assert np.allclose(pos[0], [0.5, 0.0, 0.0], atol=1e-9)
 
 
-def test_short_drifts_use_the_series_and_compose_exactly():
+@pytest.mark.parametrize("omega_dt", [1e-4, 0.003, 0.05])
+def test_short_drifts_compose_exactly(omega_dt):
     """Block substeps drift by Omega dt < 1e-3, where the Lagrange f, g series replaces the universal-variable
-    solve: 1000 short drifts must equal one long (universal-variable) drift to round-off."""
-    from dustsph.gravity import drift_kepler
-
+    solve, or by Omega dt < 0.1, where the solve starts from the series inversion of Kepler's equation and
+    stops one Newton step early: 1000 short drifts must equal one long (universal-variable) drift to
+    round-off."""
     rng = np.random.default_rng(4)
     n = 200
     r = rng.uniform(0.05, 3.0, n)
@@ -54,12 +55,12 @@ def test_short_drifts_use_the_series_and_compose_exactly():
     pos *= (r / np.linalg.norm(pos, axis=1))[:, None]
     vel = rng.normal(size=(n, 3))
     vel *= (np.sqrt(1 / r) * rng.uniform(0.6, 1.3, n) / np.linalg.norm(vel, axis=1))[:, None]
-    dt = 1e-4 * 0.05**1.5  # Omega dt <= 1e-4 for every orbit here
+    dt = omega_dt * 0.05**1.5  # Omega dt <= omega_dt for every orbit here
     t = np.arange(n)
     a_pos, a_vel = pos.copy(), vel.copy()
     for _ in range(1000):
         drift_kepler(t, a_pos, a_vel, 1.0, dt)
     b_pos, b_vel = pos.copy(), vel.copy()
     drift_kepler(t, b_pos, b_vel, 1.0, 1000 * dt)
-    assert np.abs(a_pos - b_pos).max() / r.min() < 1e-11
-    assert np.abs(a_vel - b_vel).max() < 1e-11 * np.sqrt(1 / r.min())
+    assert np.abs(a_pos - b_pos).max() / r.min() < 1e-11, np.abs(a_pos - b_pos).max() / r.min()
+    assert np.abs(a_vel - b_vel).max() < 1e-11 * np.sqrt(1 / r.min()), np.abs(a_vel - b_vel).max()
