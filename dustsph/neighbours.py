@@ -31,18 +31,28 @@ LEAF = 12
 
 @nb.njit(cache=True, inline="always")
 def _bounds(idx, s, e, pos, lo, hi, node):
-    """Tight bounding box of the particles idx[s:e] into lo[node], hi[node] (inverted when empty)."""
-    for k in range(3):
-        lo[node, k] = np.inf
-        hi[node, k] = -np.inf
+    """Tight bounding box of the particles idx[s:e] into lo[node], hi[node] (inverted when empty). The
+    running bounds live in scalars: kept in the arrays, every particle costs six loads and stores (the
+    compiler cannot rule out that lo, hi and pos overlap), 5x slower."""
+    x0 = y0 = z0 = np.inf
+    x1 = y1 = z1 = -np.inf
     for t in range(s, e):
         p = idx[t]
-        for k in range(3):
-            x = pos[p, k]
-            if x < lo[node, k]:
-                lo[node, k] = x
-            if x > hi[node, k]:
-                hi[node, k] = x
+        x = pos[p, 0]
+        y = pos[p, 1]
+        z = pos[p, 2]
+        x0 = min(x0, x)
+        x1 = max(x1, x)
+        y0 = min(y0, y)
+        y1 = max(y1, y)
+        z0 = min(z0, z)
+        z1 = max(z1, z)
+    lo[node, 0] = x0
+    lo[node, 1] = y0
+    lo[node, 2] = z0
+    hi[node, 0] = x1
+    hi[node, 1] = y1
+    hi[node, 2] = z1
 
 
 @nb.njit(cache=True)
