@@ -98,14 +98,20 @@ def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_
 
 @nb.njit(cache=True, parallel=True)
 def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, cs, mode, s, rho_int,
-                      lam_rho, k_const, ts_const, kernel_kind, kk, backreaction, norm, coef, regimes, trace):
+                      lam_rho, k_const, ts_const, kernel_kind, kk, backreaction, norm, coef, regimes, trace,
+                      own_norm=False):
     """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij.
 
-    ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none."""
+    ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none. With
+    ``own_norm`` (no backreaction only: each dust row is divided by its own S_i) the sums are computed here,
+    in the same loop and order as :func:`kernel_sums` (bitwise the same coefficients, one pass fewer), and
+    written into ``norm`` at the dust targets."""
+    inline = own_norm and not backreaction
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         si = species[i]
         tr = 0.0
+        ssum = 0.0
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             coef[k] = 0.0
@@ -135,10 +141,19 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             hbar = 0.5 * (h[i] + h[j])
             dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
             c = 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
-            if norm[0] >= 0.0:  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
+            if inline:
+                ssum += mass[j] / rho_own[j] * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            elif norm[0] >= 0.0:  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
                 c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
             coef[k] = c
             tr += c
+        if inline and si == 1:
+            norm[i] = ssum
+            tr = 0.0
+            for k in range(offs[t], offs[t + 1]):
+                if coef[k] != 0.0:
+                    coef[k] /= ssum
+                    tr += coef[k]
         trace[i] = tr
 
 

@@ -71,17 +71,25 @@ def wake_bins(targets, offs, nbr, bins, n):
 
 
 @nb.njit(cache=True, parallel=True)
-def _count_outside(pos, rows, r_in, r_out):
-    """Number of particles among ``rows`` closer to the star than r_in or farther than r_out."""
-    n = 0
+def _scan_drifted(pos, vel, rows, r_in, r_out):
+    """One pass over the drifted ``rows``: how many lie closer to the star than r_in or farther than r_out,
+    and how many have a non-finite position or velocity (the drift's checks, fused: three passes cost as
+    much as a third of a Kepler drift)."""
+    n_out = 0
+    n_bad = 0
     r_in2 = r_in * r_in
     r_out2 = r_out * r_out
     for t in nb.prange(rows.shape[0]):
         i = rows[t]
-        r2 = pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2]
+        x = pos[i, 0]
+        y = pos[i, 1]
+        z = pos[i, 2]
+        r2 = x * x + y * y + z * z
         if r2 < r_in2 or r2 > r_out2:
-            n += 1
-    return n
+            n_out += 1
+        if not (np.isfinite(r2) and np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1]) and np.isfinite(vel[i, 2])):
+            n_bad += 1
+    return n_out, n_bad
 
 
 @nb.njit(cache=True)
@@ -273,13 +281,15 @@ class Simulation:
             regimes = np.zeros((len(targets), len(REGIME_NAMES)), np.int64)
             norm = np.full(1, -1.0)
             if ph["drag_normalise"]:
-                kernel_sums(targets, self.offs, self.nbr, p.pos, p.mass, p.h, p.species, self.box, p.rho,
-                            self.drag_kernel, self.kk, self.kernel_sum)
+                if ph["backreaction"]:  # the pairs need both sides' sums: a pass of their own first
+                    kernel_sums(targets, self.offs, self.nbr, p.pos, p.mass, p.h, p.species, self.box, p.rho,
+                                self.drag_kernel, self.kk, self.kernel_sum)
                 norm = self.kernel_sum
             pair_coefficients(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species,
                               self.box, p.rho, cs, self.drag_mode, self.s_code, self.rho_int, self.lam_rho,
                               ph["drag_K"], ph["drag_ts"], self.drag_kernel, self.kk, bool(ph["backreaction"]),
-                              norm, self.coef, regimes, self.trace)
+                              norm, self.coef, regimes, self.trace,
+                              bool(ph["drag_normalise"]) and not ph["backreaction"])
             self.last_regimes = regimes.sum(axis=0)
             self.regime_counts += self.last_regimes
             if ph["drag_scheme"] == "explicit":
@@ -419,24 +429,33 @@ class Simulation:
         self.timers["gravity"] += _time.perf_counter() - t0
         self._remove_lost(targets)
 
+    def _drift_checked(self, dt: float) -> None:
+        """:meth:`drift`, then the finite check of positions and velocities (from the drift's own scan:
+        the full check runs only to name a particle that failed it)."""
+        self.drift(dt)
+        if self._drift_bad:
+            self._check_finite("drift", state_only=True)
+
     # inside a block-step cycle the lost particles are only marked dead (dropped from the tree, never active
     # again, no longer drifted) and the arrays compacted where the tree is rebuilt anyway (see advance_block)
     _dead = None  # bool per particle, or None: lost particles are removed at once
     _alive = None  # rows of the live particles while some are dead, else None (all)
     newly_lost = None  # rows marked dead by the last drift
+    _drift_bad = 0  # particles with a non-finite position or velocity after the last drift
 
     def _remove_lost(self, rows: np.ndarray) -> None:
         """Book the particles among ``rows`` that were accreted (r < r_acc) or escaped (r > r_escape), per
-        species, and remove them (or mark them dead within a block-step cycle)."""
+        species, and remove them (or mark them dead within a block-step cycle). The same pass counts the
+        rows with a non-finite position or velocity (``_drift_bad``, for :meth:`_drift_checked`)."""
         p = self.p
         ph = self.phys
         self.newly_lost = None
-        if not ph["gravity"]:
+        r_acc = float(ph["r_acc"]) if ph["gravity"] else 0.0
+        r_esc = float(ph["r_escape"]) if ph["gravity"] and ph["r_escape"] > 0 else np.inf
+        n_out, self._drift_bad = _scan_drifted(p.pos, p.vel, rows, r_acc, r_esc)
+        if not ph["gravity"] or n_out == 0:  # the usual case: one compiled pass
             return
-        r_esc = ph["r_escape"] if ph["r_escape"] > 0 else np.inf
-        if _count_outside(p.pos, rows, float(ph["r_acc"]), float(r_esc)) == 0:  # the usual case, O(N) compiled
-            return
-        lost, acc = _find_outside(p.pos, rows, float(ph["r_acc"]), float(r_esc))  # few: book these alone
+        lost, acc = _find_outside(p.pos, rows, r_acc, r_esc)  # few: book these alone
         s = self.snap
         for k, i in enumerate(lost):
             code = int(p.species[i])
@@ -592,10 +611,9 @@ class Simulation:
         since_build = 0
         while True:
             Tn = int(self.tick1.min())
-            self.drift((Tn - T) * dtick)
+            self._drift_checked((Tn - T) * dtick)
             if self.newly_lost is not None and tree is not None:
                 tree.remove(~self._dead)  # the earlier dead are out of the tree already
-            self._check_finite("drift", state_only=True)
             T = Tn
             self.time = t_start + DT if T == top else t_start + T * dtick
             self.nsub_last += 1
