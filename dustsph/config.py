@@ -49,6 +49,9 @@ PHYSICS_PARAMS: dict[str, tuple[object, str]] = {
     "drag_K": (1.0, "drag coefficient K for drag_mode constant-K [code density / code time]"),
     "drag_ts": (1.0, "stopping time for drag_mode constant-ts [code time]"),
     "drag_kernel": ("double-hump", "drag kernel: 'double-hump' (Laibe & Price 2012) or 'W' (BF05)"),
+    "drag_attach": (0.1, "a grain with t_s < drag_attach x its step limit moves with its nearest gas particle "
+                    "plus the terminal drift t_s (a_d - a_gas), until t_s > 2 drag_attach x the limit "
+                    "(terminal-velocity approximation; implicit drag without backreaction only), 0 = never [-]"),
     "drag_normalise": (True, "divide pair drag by the mean kernel sum (S_i + S_j) / 2: exact uniform-mixture rate"),
     "drag_substeps": (0, "drag substeps per half step, 0 = automatic from t_s (BF05 by hand: 1, 5, 25, 100)"),
     "drag_substep_factor": (1.0, "automatic substeps: dt_sub <= factor * min t_s [-]"),
@@ -141,7 +144,7 @@ def check_physics(physics: dict) -> None:
               "force_factor", "sigma_H2_cm2", "drag_substep_factor", "explicit_drag_factor", "R0"):
         if not float(physics[k]) > 0:
             raise ValueError(f"{k}={physics[k]!r} must be > 0")
-    for k in ("damping", "omega_z", "zeta", "av_beta", "r_acc", "r_escape", "dt_max", "dt_orbit", "dt_fixed", "q", "grain_size_cm",
+    for k in ("damping", "omega_z", "zeta", "drag_attach", "av_beta", "r_acc", "r_escape", "dt_max", "dt_orbit", "dt_fixed", "q", "grain_size_cm",
               "drag_substeps"):
         if float(physics[k]) < 0:
             raise ValueError(f"{k}={physics[k]!r} must be >= 0")

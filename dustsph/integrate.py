@@ -20,7 +20,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from . import __version__, units
+from . import __version__, attach, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
 from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h
 from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled_block,
@@ -190,10 +190,24 @@ class Simulation:
             vpred = np.asarray(extra["vel_pred"])
         else:
             vpred = self.p.vel
+        # grains carried by a gas particle (terminal-velocity approximation, dustsph.attach)
+        self.attach_on = (float(phys["drag_attach"]) > 0 and not phys["backreaction"]
+                          and phys["drag_scheme"] == "implicit" and self.p.count(DUST) > 0)
+        n = self.p.n
+        if "carrier_id" in extra and len(extra["carrier_id"]) == n:
+            self.carrier_id = np.array(extra["carrier_id"], dtype=np.int64)
+            self.delta = np.array(extra["carrier_delta"], dtype=np.float64).reshape(n, 3)
+            self.w = np.array(extra["carrier_w"], dtype=np.float64).reshape(n, 3)
+        else:
+            self.carrier_id = np.full(n, -1, np.int64)
+            self.delta = np.zeros((n, 3))
+            self.w = np.zeros((n, 3))
+        self._carriers = None  # (grain rows, carrier rows) of the attached grains, for the current arrays
         self.evaluate(vpred)
 
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
+    ATTACH_STATE = ("carrier_id", "delta", "w")  # permuted and compacted with the particles
     PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
                     "cs", "pres", "theta", "h_factor", "omega_h", "fsw")
 
@@ -312,10 +326,11 @@ class Simulation:
         if np.array_equal(perm, np.arange(p.n)):
             return vpred
         self.p = self.snap.particles = p.select(perm)
-        for name in self.BLOCK_STATE:
+        for name in self.BLOCK_STATE + self.ATTACH_STATE:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(perm):
                 setattr(self, name, arr[perm])
+        self._carriers = None
         return np.ascontiguousarray(vpred[perm])
 
     def _check_finite(self, where: str, targets=None, state_only: bool = False) -> None:
@@ -407,6 +422,7 @@ class Simulation:
                                                   p.mass, vstar, vstar, np.full(p.n, d))
                 self.stats["cg_iterations"] = it
                 p.vel[:] = vnew
+        self._place_attached()
         self.timers["drag"] += _time.perf_counter() - t0
 
     def drift(self, dt: float) -> None:
@@ -428,6 +444,7 @@ class Simulation:
             drift_free(targets, p.pos, p.vel, dt, self.box)
         self.timers["gravity"] += _time.perf_counter() - t0
         self._remove_lost(targets)
+        self._place_attached(dt)
 
     def _drift_checked(self, dt: float) -> None:
         """:meth:`drift`, then the finite check of positions and velocities (from the drift's own scan:
@@ -456,6 +473,7 @@ class Simulation:
         if not ph["gravity"] or n_out == 0:  # the usual case: one compiled pass
             return
         lost, acc = _find_outside(p.pos, rows, r_acc, r_esc)  # few: book these alone
+        self._detach_from(p.ids[lost])
         s = self.snap
         for k, i in enumerate(lost):
             code = int(p.species[i])
@@ -481,10 +499,11 @@ class Simulation:
         """Keep the rows where ``keep`` holds, in every per-particle array."""
         rows = np.nonzero(keep)[0]
         self.p = self.snap.particles = self.p.select(rows)
-        for name in self.PER_PARTICLE + self.BLOCK_STATE:
+        for name in self.PER_PARTICLE + self.BLOCK_STATE + self.ATTACH_STATE:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(keep):
                 setattr(self, name, arr.take(rows, axis=0))
+        self._carriers = None
         if self._dead is not None:
             self._dead = np.zeros(self.p.n, bool)
             self._alive = None
@@ -527,6 +546,7 @@ class Simulation:
             implicit_dust(targets, rows, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, vT,
                           tau if closing else np.zeros(len(targets)), self.acc, tau, nsub, vout)
             p.vel[targets] = vout[targets]
+            self._place_attached()
         else:
             nsub = int(self._drag_substeps(targets, tau).max()) if len(targets) else 1
             d = tau / nsub
@@ -636,6 +656,7 @@ class Simulation:
             tk0 = _time.perf_counter()
             p = self.p
             tau_c = 0.5 * (self.tick1[active] - self.tick0[active]) * dtick
+            self._update_attachment(active)
             # predicted velocities at T: unchanged for the inactive particles since vpred (a full evaluation
             # re-sorts the particles: predict again), the new accelerations for the active ones
             vT = self._predicted(T, dtick) if T == top else vpred
@@ -645,6 +666,7 @@ class Simulation:
                 f = np.exp(-ph["damping"] * 2.0 * tau_c)
                 sel = p.species[active] == GAS if ph["damping_gas_only"] else np.ones(len(active), bool)
                 p.vel[active[sel]] *= f[sel][:, None]
+                self._place_attached()  # carried grains keep their carrier's (damped) velocity
             self._check_finite("kick", active)
             if T == top:
                 self.timers["kicks+bins"] += _time.perf_counter() - tk0
@@ -709,6 +731,7 @@ class Simulation:
         self.time += dt
         self.nstep += 1
         self.evaluate(vpred)
+        self._update_attachment(np.arange(self.p.n, dtype=np.int64))
         self.kick(0.5 * dt)
         if self.phys["damping"] > 0:
             f = math.exp(-self.phys["damping"] * dt)
@@ -716,7 +739,93 @@ class Simulation:
                 self.p.vel[self.p.species == GAS] *= f
             else:
                 self.p.vel *= f
+            self._place_attached()
         self._check_finite("step")
+
+    # ------------------------------------------------------------------ carried grains (dustsph.attach)
+    def _update_attachment(self, targets: np.ndarray) -> None:
+        """After an evaluation of ``targets`` (rows of the current lists): attach the dust targets with
+        t_s < drag_attach x their step limit (:meth:`particle_timesteps`, not the step taken, which an
+        output time may cut short) to their nearest gas neighbour, detach those with t_s > 2 drag_attach x
+        the limit (between the two a grain keeps its state: no flapping), give a new carrier where
+        |delta| > REATTACH_DELTA_H h, and set each attached grain's terminal drift w = t_s (a_d - a_c)
+        from the new accelerations."""
+        if not self.attach_on:
+            return
+        p = self.p
+        rows = np.nonzero(p.species[targets] == DUST)[0]
+        if not len(rows):
+            return
+        d = targets[rows]
+        tr = self.trace[d]
+        with np.errstate(divide="ignore"):
+            ts = np.where(tr > 0, 3.0 / tr, np.inf)
+        lim = float(self.phys["drag_attach"]) * self.particle_timesteps(d)
+        cid = self.carrier_id[d]
+        drop = (cid >= 0) & (ts > 2.0 * lim)
+        self.carrier_id[d[drop]] = -1
+        cid = self.carrier_id[d]
+        dmag = np.sqrt(np.einsum("ij,ij->i", self.delta[d], self.delta[d]))
+        new = ((cid < 0) & (ts < lim)) | ((cid >= 0) & (dmag > attach.REATTACH_DELTA_H * p.h[d]))
+        if new.any():
+            c = np.empty(int(new.sum()), np.int64)
+            attach.nearest_gas(d[new], rows[new], self.offs, self.nbr, p.pos, self.box, p.species, c)
+            ok = c >= 0
+            dn = d[new][ok]
+            attach.offsets(dn, c[ok], p.pos, self.box, self.delta)
+            self.carrier_id[d[new]] = -1
+            self.carrier_id[dn] = p.ids[c[ok]]
+        self._carriers = None
+        grains, carriers = self._attached_rows()
+        if len(grains):
+            ts_all = 3.0 / self.trace[grains]
+            upd = np.zeros(p.n, bool)
+            upd[d] = True
+            sel = upd[grains]
+            g, c = grains[sel], carriers[sel]
+            self.w[g] = ts_all[sel][:, None] * (self.acc[g] - self.acc[c])
+        self.stats["attached"] = int(len(grains))
+
+    def _attached_rows(self):
+        """(grain rows, carrier rows) of the attached grains in the current arrays (cached until the
+        particles are re-sorted or compacted, or an attachment changes)."""
+        if self._carriers is None:
+            p = self.p
+            grains = np.nonzero(self.carrier_id >= 0)[0]
+            if not len(grains):
+                self._carriers = (grains, grains)
+            else:
+                order = np.argsort(p.ids, kind="stable")
+                k = np.searchsorted(p.ids, self.carrier_id[grains], sorter=order)
+                k = np.minimum(k, len(order) - 1)
+                carriers = order[k]
+                found = p.ids[carriers] == self.carrier_id[grains]
+                if self._dead is not None:
+                    found &= ~self._dead[carriers]
+                if not found.all():  # a carrier left the arrays: the grain continues free
+                    self.carrier_id[grains[~found]] = -1
+                    grains, carriers = grains[found], carriers[found]
+                self._carriers = (grains, carriers)
+        return self._carriers
+
+    def _place_attached(self, dt: float | None = None) -> None:
+        """v_d = v_c + w for every attached grain; after a drift by ``dt`` also delta += w dt and
+        x_d = x_c + delta (w from the grain's last evaluation)."""
+        if not self.attach_on:
+            return
+        grains, carriers = self._attached_rows()
+        if len(grains):
+            attach.place(grains, carriers, self.p.pos, self.p.vel, self.delta, self.w, self.box,
+                         0.0 if dt is None else float(dt), dt is not None)
+
+    def _detach_from(self, lost_ids: np.ndarray) -> None:
+        """The grains carried by the particles ``lost_ids`` (accreted or escaped) continue free."""
+        if not self.attach_on or not len(lost_ids):
+            return
+        hit = np.isin(self.carrier_id, lost_ids) & (self.carrier_id >= 0)
+        if hit.any():
+            self.carrier_id[hit] = -1
+            self._carriers = None
 
     # ------------------------------------------------------------------ output
     def snapshot(self, config: dict) -> Snapshot:
@@ -728,6 +837,9 @@ class Simulation:
         # the file holds gas, then dust (io.write_snapshot): restart arrays in that order
         order = np.argsort(self.p.species, kind="stable")
         s.extra = {"h_guess": self.h_guess[order], "vel_pred": self.vel_pred[order]}
+        if self.attach_on:
+            s.extra.update({"carrier_id": self.carrier_id[order], "carrier_delta": self.delta[order],
+                            "carrier_w": self.w[order]})
         return s
 
     def diagnostics(self) -> dict:

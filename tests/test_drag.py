@@ -16,13 +16,14 @@ from dustsph.integrate import Simulation
 TS = 0.1
 
 
-def _box(eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS):
+def _box(eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS,
+         attach=0.1):
     rate = (1 + eps) / ts if br else 1 / ts
     dt = dt_over_ts / rate
     snap = setups.make("dustybox", ["n_x=6", f"vd0={vd0}", f"dt_fixed={dt}", f"drag_scheme={scheme}",
                                     "drag_mode=constant-ts", f"drag_ts={ts}", f"backreaction={br}",
                                     f"dust_to_gas={eps}", f"drag_kernel={kernel}", f"drag_normalise={normalise}",
-                                    f"dust_offset={offset}"])
+                                    f"dust_offset={offset}", f"drag_attach={attach}"])
     return Simulation(snap), rate, dt
 
 
@@ -72,8 +73,9 @@ def test_dustybox_implicit_first_order_and_stable(br):
         errs.append(np.max(np.abs(rec[:, 1] - exact)) / abs(dv0))
     ratios = np.array(errs[:-1]) / np.array(errs[1:])
     assert np.all((ratios > 1.8) & (ratios < 2.2)), (errs, ratios)  # error halves when dt halves
-    # dt = 10 t_s, with t_s small enough that the step still obeys the gas Courant limit
-    sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3)
+    # dt = 10 t_s, with t_s small enough that the step still obeys the gas Courant limit (the implicit kick
+    # itself: without backreaction such grains would otherwise be carried by a gas particle, see below)
+    sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3, attach=0.0)
     rec, dv0 = _evolve(sim, rate, dt, 100.0)
     live = np.abs(rec[:, 1]) > 1e-12 * abs(dv0)  # above round-off
     assert live[:3].all()
@@ -82,6 +84,16 @@ def test_dustybox_implicit_first_order_and_stable(br):
     assert abs(rec[-1, 1]) < 1e-12 * abs(dv0)  # relaxed to the terminal state (dv = 0 here)
     if br:
         assert rec[:, 2].max() < 1e-12
+
+
+def test_dustybox_carried_grains_take_the_gas_velocity():
+    """t_s = dt / 20 without backreaction: from its first closing kick on each grain moves with its carrier
+    (the nearest gas particle; dustsph.attach) plus t_s (a_d - a_gas): dv within 1e-7 dv0 (measured 8e-9, the
+    lattice's round-off pressure forces), where the implicit kick alone leaves dv0 / 21 after the first step."""
+    sim, rate, dt = _box(1.0, False, "implicit", 20.0, ts=1e-3)
+    rec, dv0 = _evolve(sim, rate, dt, 200.0)
+    assert sim.stats["attached"] == sim.p.count(1)
+    assert np.all(np.abs(rec[:, 1]) < 1e-7 * abs(dv0)), np.abs(rec[:, 1]).max() / abs(dv0)  # implicit: dv0 / 21
 
 
 @pytest.mark.parametrize("kernel,offset,expected", [("double-hump", 0.5, 1.008), ("double-hump", 0.0, 0.971),
@@ -145,8 +157,9 @@ def _stratified_pairs(seed=0, n_gas=3000, n_dust=60, H=0.05, h=0.03):
             np.array(nbr, np.int64), np.array(coef))
 
 
-@pytest.mark.xfail(strict=True, reason="known limit (docs/physics.md, Drag): the pair sum gives a stiffly coupled "
-                   "grain 66-91 % of the gas's hold here (h = 0.6 H), -19 to 83 % in the 25 000-particle disc")
+@pytest.mark.xfail(strict=True, reason="limit of the pair drag (docs/physics.md, Drag), why such grains are carried "
+                   "by a gas particle instead (drag_attach, tests/test_attach.py): the pair sum gives a stiffly "
+                   "coupled grain 66-91 % of the gas's hold here (h = 0.6 H), -19 to 83 % in the 25 000-particle disc")
 def test_implicit_drag_keeps_grains_with_gas_held_against_vertical_gravity():
     """Where the star's gravity acts in the drift (the disc), the gas particles' hydro accelerations hold them
     against its vertical part, a = (0, 0, M z / r^3) at each particle. A stiffly coupled grain's opening half

@@ -1,0 +1,133 @@
+"""Grains carried by a gas particle (dustsph.attach, the terminal-velocity approximation for t_s << dt).
+
+- Settling column (relaxed lattice at 100 au, BF05's midplane density), 10 um grains on top of the gas with
+  drag_attach = 1 (attached where t_s < their step limit, i.e. |z| < ~1.3 H; St = 0.018 at the midplane): each
+  attached grain sits exactly at its carrier plus delta and moves at its carrier's velocity plus w, and w is
+  the physical terminal velocity -Omega^2 t_s z: measured 1.022, 1.022 of it (mean over 0.2-0.7 H and 0.7-1.2 H;
+  tolerance 10 %) after Omega t = 1; the grains' displacement relative to their carriers is the integral of
+  it: 1.023, 1.018 (tolerance 15 %).
+- Disc (5000 + 5000 particles, R_in = 5 au, 1 um, from the unrelaxed set-up, h/H ~ 2): the two-fluid kick
+  lets stiffly coupled grains fall through the gas (docs/physics.md, Drag); carried, the dust-to-gas ratio
+  within 1 H stays within 10 % of 0.01 at 10-100 au after 30 yr (measured 0.97-1.07 x 0.01; without carriers
+  0.41-1.05), and every carrier is a live gas particle. The rest is the terminal drift w of the TVA in a gas
+  that is far from equilibrium: 96 % of the grains keep their twin as carrier.
+- 1 cm grains (t_s >> dt) are never attached; a resumed run with attached grains is bitwise the same; a
+  negative drag_attach is refused.
+"""
+import numpy as np
+import pytest
+from test_settling import _evolve, _relaxed_column, _with_dust
+
+from dustsph import setups, units
+from dustsph.dust import add_dust
+from dustsph.integrate import Simulation
+from dustsph.io import read_snapshot, write_snapshot
+from dustsph.particles import DUST, GAS
+
+
+@pytest.fixture(scope="module")
+def column():
+    return _relaxed_column()
+
+
+def _carriers(sim):
+    p = sim.p
+    d = np.nonzero((p.species == DUST) & (sim.carrier_id >= 0))[0]
+    row_of = {int(i): k for k, i in enumerate(p.ids)}
+    c = np.array([row_of[int(i)] for i in sim.carrier_id[d]], dtype=np.int64)
+    return d, c
+
+
+def test_carried_grains_move_with_their_carrier_at_the_terminal_velocity(column):
+    gas, cfg = column
+    om, H = cfg["omega"], cfg["H"]
+    sim = Simulation(_with_dust(gas, "10um"), {"drag_attach": 1.0})
+    z_inj = {int(i): z for i, z in zip(sim.p.ids, sim.p.pos[:, 2])}
+    t0 = sim.time
+    _evolve(sim, t0 + 1.0 / om)
+    p = sim.p
+    d, c = _carriers(sim)
+    assert len(d) > 0.4 * p.count(DUST), (len(d), p.count(DUST))
+    assert np.all(p.species[c] == GAS)
+    assert np.array_equal(p.pos[d], p.pos[c] + sim.delta[d])  # no periodic wrap in z; x, y well inside
+    assert np.array_equal(p.vel[d], p.vel[c] + sim.w[d])
+    z = p.pos[d, 2]
+    ts = sim.s_code * sim.rho_int / (sim.rho_gas_at[d] * sim.cs[d])  # Epstein at the grain
+    v_term = -om**2 * ts * z
+    # displacement relative to the carrier since injection: both sat on one lattice site
+    dz0 = np.array([z_inj[int(i)] for i in p.ids[d]]) - np.array([z_inj[int(i)] for i in p.ids[c]])
+    shift = sim.delta[d, 2] - dz0
+    for lo, hi in ((0.2, 0.7), (0.7, 1.2)):
+        m = (np.abs(z) > lo * H) & (np.abs(z) < hi * H)
+        assert m.sum() > 50
+        r_w = np.sum(sim.w[d, 2][m] * v_term[m]) / np.sum(v_term[m] ** 2)
+        r_s = np.sum(shift[m] * v_term[m]) / np.sum((v_term[m] * (sim.time - t0)) ** 2)
+        print(f"|z| {lo}-{hi} H: w / terminal {r_w:.3f}, displacement / integral {r_s:.3f} ({m.sum()} grains)")
+        assert abs(r_w - 1) < 0.10
+        assert abs(r_s - 1) < 0.15
+
+
+def test_weakly_coupled_grains_are_never_carried(column):
+    gas, cfg = column
+    sim = Simulation(_with_dust(gas, "1cm"))
+    _evolve(sim, sim.time + 0.3 / cfg["omega"])
+    assert not np.any(sim.carrier_id >= 0)
+
+
+def _disc(attach):
+    gas = setups.make("disc", ["N_gas=5000", "R_in_au=5", "seed=7"])
+    sim = Simulation(add_dust(gas, "1um", dust_fraction=0.01), {"drag_attach": attach})
+    t_end = sim.time + 30.0 / units.UTIME_YR
+    while sim.time < t_end * (1 - 1e-12):
+        sim.advance(min(sim.timestep(), t_end - sim.time))
+    return sim
+
+
+def _eps_within_1H(sim, edges):
+    """Dust-to-gas mass ratio / 0.01 within one scale height c_s / Omega of the midplane, per radial bin."""
+    p = sim.p
+    R = np.hypot(p.pos[:, 0], p.pos[:, 1])
+    H = sim.cs * np.sqrt(R**3)  # G M = 1
+    Rau = units.code_to_au(R)
+    d = p.species == DUST
+    out = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (Rau >= lo) & (Rau < hi) & (np.abs(p.pos[:, 2]) < H)
+        out.append(p.mass[m & d].sum() / p.mass[m & ~d].sum() * 0.99 / 0.01)  # injected: 0.01 / 0.99
+    return np.array(out)
+
+
+def test_carried_1um_grains_stay_in_the_gas_of_a_disc():
+    edges = [10, 20, 35, 60, 100]
+    sim = _disc(0.1)
+    eps = _eps_within_1H(sim, edges)
+    free = _eps_within_1H(_disc(0.0), edges)
+    print("dust-to-gas / 0.01 within 1 H at", edges, "au: carried", np.round(eps, 3), "free", np.round(free, 3))
+    assert np.all(np.abs(eps - 1) < 0.10), eps
+    d, c = _carriers(sim)  # every carrier is a live gas particle of the arrays
+    assert len(d) > 0.9 * sim.p.count(DUST)
+    assert np.all(sim.p.species[c] == GAS)
+
+
+def test_resume_with_carried_grains_is_bitwise(column, tmp_path):
+    gas, cfg = column
+    om = cfg["omega"]
+    sim = Simulation(_with_dust(gas, "1um"))
+    _evolve(sim, sim.time + 0.2 / om)
+    assert np.any(sim.carrier_id >= 0)
+    path = tmp_path / "snap_00001.h5"
+    write_snapshot(path, sim.snapshot(sim.snap.config))
+    resumed = Simulation(read_snapshot(path, restart=True))
+    t1 = sim.time + 0.2 / om
+    _evolve(sim, t1)
+    _evolve(resumed, t1)
+    a = np.argsort(sim.p.ids)
+    b = np.argsort(resumed.p.ids)
+    assert np.array_equal(sim.p.pos[a], resumed.p.pos[b])
+    assert np.array_equal(sim.p.vel[a], resumed.p.vel[b])
+
+
+def test_negative_drag_attach_is_refused(column):
+    gas, _ = column
+    with pytest.raises(ValueError, match="drag_attach"):
+        Simulation(_with_dust(gas, "1um"), {"drag_attach": -0.5})
