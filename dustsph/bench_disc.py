@@ -14,7 +14,9 @@ process (so that its peak RSS is its own) after numba's compilation, done on a s
 apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak RSS,
 and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top level
 (``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``)
-and every case under ``cases``. Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps,
+and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` holds the parallel efficiency
+of a trivially parallel compute loop and of a random gather on this machine (:func:`machine_ceiling`), the
+bound of any code's loops here. Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps,
 particle updates, wall time), measured when the run covers 1000 yr and scaled from the run otherwise.
 """
 from __future__ import annotations
@@ -105,6 +107,74 @@ def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str 
     return r
 
 
+def _ceiling_case(threads: int, queue) -> None:
+    """Wall times of two loops that any code's parallel loops are bounded by, at ``threads``: a trivially
+    parallel compute loop (no memory traffic) and a random gather (each iteration reads 60 scattered
+    entries of a 16 MB array, like a neighbour loop with no locality)."""
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    import numba
+    import numpy as np
+
+    numba.set_num_threads(threads)
+
+    @numba.njit(parallel=True)
+    def compute(n):
+        s = np.zeros(n)
+        for i in numba.prange(n):
+            x = 0.0
+            for k in range(2000):
+                x += np.sqrt(k * 1.0 + i) * 1e-3
+            s[i] = x
+        return s.sum()
+
+    @numba.njit(parallel=True)
+    def gather(a, idx, out):
+        n = idx.shape[0]
+        for i in numba.prange(n):
+            acc = 0.0
+            for k in range(60):
+                acc += a[idx[(i * 61 + k * 7919) % n]]
+            out[i] = acc
+
+    rng = np.random.default_rng(0)
+    a = rng.random(2_000_000)
+    idx = rng.integers(0, len(a), 500_000)
+    out = np.zeros(len(idx))
+    compute(1000)
+    gather(a, idx[:1000], out[:1000])  # compile
+    best = {"compute_s": np.inf, "gather_s": np.inf}
+    for _ in range(3):
+        t0 = time.perf_counter()
+        compute(50_000)
+        t1 = time.perf_counter()
+        gather(a, idx, out)
+        t2 = time.perf_counter()
+        best["compute_s"] = min(best["compute_s"], t1 - t0)
+        best["gather_s"] = min(best["gather_s"], t2 - t1)
+    queue.put({"threads": threads, **best})
+
+
+def machine_ceiling(threads: list[int]) -> dict | None:
+    """Parallel efficiency 1 -> max(threads) of the two reference loops of :func:`_ceiling_case` (each thread
+    count in its own process, best of three): what this machine allows any code, e.g. a virtual machine
+    whose two vCPUs share a core or memory bandwidth with other tenants. None without 1 and more threads."""
+    nt = max(threads)
+    if 1 not in threads or nt < 2:
+        return None
+    ctx = mp.get_context("spawn")
+    res = {}
+    for t in (1, nt):
+        q = ctx.Queue()
+        proc = ctx.Process(target=_ceiling_case, args=(t, q))
+        proc.start()
+        res[t] = q.get(timeout=300)
+        proc.join()
+    return {"threads": nt,
+            "compute_efficiency": res[1]["compute_s"] / (nt * res[nt]["compute_s"]),
+            "gather_efficiency": res[1]["gather_s"] / (nt * res[nt]["gather_s"]),
+            "runs": [res[1], res[nt]]}
+
+
 def _describe(r: dict) -> str:
     ref = REFERENCE.get(r["R_in_au"], {})
     ph = ", ".join(f"{k} {v:.1f}" for k, v in r["phases_s"].items())
@@ -148,6 +218,7 @@ def main(args) -> None:
             cases.append(r)
             if not args.json:
                 print(_describe(r), flush=True)
+    ceiling = machine_ceiling(threads)
     if len(threads) > 1 and not args.json:
         for r_in in radii:
             rows = [c for c in cases if c["R_in_au"] == r_in]
@@ -156,11 +227,16 @@ def main(args) -> None:
                 if one and c["threads"] > 1:
                     eff = one[0]["wall_s"] / (c["wall_s"] * c["threads"])
                     print(f"R_in = {r_in:g} au: parallel efficiency 1 -> {c['threads']} threads {100 * eff:.0f} %")
+        if ceiling:
+            print(f"this machine, 1 -> {ceiling['threads']} threads: a trivially parallel compute loop "
+                  f"{100 * ceiling['compute_efficiency']:.0f} %, a random gather "
+                  f"{100 * ceiling['gather_efficiency']:.0f} % (the ceiling of any code's parallel loops here)")
     if args.json:
         five = [c for c in cases if c["R_in_au"] == 5.0] or cases
         main_case = max(five, key=lambda c: c["threads"])  # the 2-thread figures of the targets
         out = {k: main_case[k] for k in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads",
                                          "peak_rss_mb", "simulated_yr")}
         out["cases"] = cases
+        out["machine_ceiling"] = ceiling
         out["reference"] = {str(k): v for k, v in REFERENCE.items()}
         print(json.dumps(out, indent=1))

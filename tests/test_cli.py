@@ -211,6 +211,18 @@ def test_resume_refuses_other_initial_conditions(mixture_ic, tmp_path):
     assert r.returncode == 2 and "other initial conditions" in r.stderr
 
 
+def test_bench_disc_reports_the_machine_ceiling():
+    """With 1 and 2 threads the bench also measures what this machine allows any code: the parallel
+    efficiency of a trivially parallel loop and of a random gather (both sane fractions)."""
+    import json
+
+    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--json")
+    ceiling = json.loads(r.stdout)["machine_ceiling"]
+    assert ceiling["threads"] == 2
+    for key in ("compute_efficiency", "gather_efficiency"):
+        assert 0.2 < ceiling[key] < 1.2, (key, ceiling)
+
+
 def test_bench_disc_json_keys():
     """dustsph bench disc --json: one JSON object with the keys the speed issue asks for (tiny run)."""
     import json
