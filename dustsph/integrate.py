@@ -1027,25 +1027,36 @@ def _log_output(sim: Simulation, log, index: int) -> None:
     if sim.has_drag:
         msg += (f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
                 f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}")
+        if sim.attach_on:
+            msg += f"; dust carried by gas particles (t_s << dt, drag_attach) {int(np.count_nonzero(sim.carrier_id >= 0))}"
         _warn_overdamping(sim, log)
     log(msg)
 
 
 def _warn_overdamping(sim: Simulation, log) -> None:
-    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Warn with the fraction of gas affected."""
+    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Warn with the fraction of gas affected
+    (with carried grains, dustsph.attach: of the dust the pair drag acts on, the grains not carried)."""
     ph = sim.phys
     p = sim.p
-    gas = p.species == GAS
-    if ph["drag_mode"] == "physical" and sim.s_code > 0:
-        ts = sim.s_code * sim.rho_int / (p.rho[gas] * sim.cs[gas])
-    elif ph["drag_mode"] == "constant-ts":
-        ts = np.full(gas.sum(), ph["drag_ts"])
+    if sim.attach_on:
+        rows = np.nonzero((p.species == DUST) & (sim.carrier_id < 0))[0]
+        rho_g = sim.rho_gas_at[rows]
+        what = "of the dust not carried by gas particles"
     else:
-        rho_d = np.maximum(sim.rho_dust_at[gas], 1e-300)
-        ts = rho_d / ph["drag_K"]
-    frac = float(np.mean(p.h[gas] > sim.cs[gas] * ts)) if gas.any() else 0.0
+        rows = np.nonzero(p.species == GAS)[0]
+        rho_g = p.rho[rows]
+        what = "of gas particles"
+    if not len(rows):
+        return
+    if ph["drag_mode"] == "physical" and sim.s_code > 0:
+        ts = sim.s_code * sim.rho_int / (np.maximum(rho_g, 1e-300) * sim.cs[rows])
+    elif ph["drag_mode"] == "constant-ts":
+        ts = np.full(len(rows), ph["drag_ts"])
+    else:
+        ts = np.maximum(sim.rho_dust_at[rows], 1e-300) / ph["drag_K"]
+    frac = float(np.mean(p.h[rows] > sim.cs[rows] * ts))
     if frac > ph["h_over_cs_ts_warn"]:
-        log(f"WARNING: h > c_s t_s for {100 * frac:.1f} % of gas particles: two-fluid SPH overdamps the dust "
+        log(f"WARNING: h > c_s t_s for {100 * frac:.1f} % {what}: two-fluid SPH overdamps the dust "
             "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled")
 
 

@@ -16,7 +16,8 @@ For each run (the snapshots of one grain size) :func:`run_summary` measures, at 
   (BF05 section 3.5);
 - the equivalent Shakura-Sunyaev viscosity alpha_SS ~ zeta <h> / (10 H) (PHYSICS.md section 2) per radial bin
   (the zeta term only: the beta term needs the switch values of the run, which its run log reports);
-- the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price 2012).
+- the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price 2012),
+  among the grains the pair drag acts on (those carried by gas particles, dustsph.attach, take none).
 
 Flags (warnings that make a run untrustworthy at a glance) use the thresholds below. :func:`format_summary`
 renders the dictionary as a fixed-width table with the flags under it.
@@ -149,7 +150,11 @@ def _stokes(snap, phys, geom, rho_g):
     if np.any(ok):
         lam = lam_rho / rg[ok]
         out["stokes_regime_fraction"] = _f(np.mean(s >= 2.25 * lam))
-        out["overdamped_fraction"] = _f(np.mean(p.h[dust][ok] > cs_d[ok] * ts[ok]))
+        # grains carried by a gas particle (t_s << dt; restart data carrier_id >= 0) take no pair drag
+        cid = (snap.extra or {}).get("carrier_id")
+        paired = ok if cid is None or len(cid) != p.n else ok & (np.asarray(cid)[dust] < 0)
+        out["overdamped_fraction"] = _f(np.mean(p.h[dust][paired] > cs_d[paired] * ts[paired])
+                                        if np.any(paired) else 0.0)
     return out
 
 
@@ -242,7 +247,7 @@ def _summarise_run(paths_times, group_key):
     from .io import read_snapshot
 
     last_path = paths_times[-1][0]
-    snap = read_snapshot(last_path)
+    snap = read_snapshot(last_path, restart=True)  # the restart data say which grains gas particles carry
     phys = _physics(snap)
     geom = _disc_geometry(snap, phys)
     p = snap.particles

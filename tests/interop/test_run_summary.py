@@ -137,3 +137,18 @@ def test_command_line(snapshots, tmp_path, capsys):
     assert json.loads((tmp_path / "s.json").read_text())["runs"][0]["stokes"]["min"] > 0
     assert main([str(tmp_path / "missing.h5")]) == 2
     assert "no such" in capsys.readouterr().err
+
+
+def test_carried_grains_are_not_flagged_overdamped(snapshots, tmp_path):
+    """Grains carried by gas particles (restart data carrier_id >= 0, dustsph.attach) take no pair drag, so
+    the overdamping flag (h > c_s t_s) counts only the others: none here, when every grain is carried."""
+    from dustsph.io import write_snapshot
+
+    snap = read_snapshot(snapshots["1um"], restart=True)
+    p = snap.particles
+    gas_ids = p.ids[p.species == GAS]
+    snap.extra = {"carrier_id": np.where(p.species == DUST, gas_ids[0], -1).astype(np.int64)}
+    path = write_snapshot(tmp_path / "run_1um" / "snap_00000.h5", snap)
+    (r,) = run_summary([path])["runs"]
+    assert r["stokes"]["overdamped_fraction"] == 0.0
+    assert not any(f.startswith("overdamped") for f in r["flags"])
