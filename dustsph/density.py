@@ -27,18 +27,36 @@ class HConvergenceError(RuntimeError):
 
 
 @nb.njit(cache=True, inline="always")
+def _g_at_least_zero(rr, nc, hmax, target, kk):
+    """sum_j w(r_j / hmax) >= target: a root of the h-n relation lies at or below hmax."""
+    g = -target
+    for k in range(nc):
+        g += wk(rr[k] / hmax, kk)
+    return g >= 0.0
+
+
+@nb.njit(cache=True, inline="always")
 def _newton_h(rr, nc, hguess, radius, target, tol, maxit, kk, rsup):
     """h with sum_j w(r_j / h) = hfact^3 (``target``) from the nc distances rr within ``radius``.
-    Returns (h, status): status 0 ok, 1 the root lies beyond radius / rsup (search wider), 2 not converged."""
+    Returns (h, status): status 0 ok, 1 the root lies beyond radius / rsup (search wider), 2 not converged.
+
+    The bracket's upper end hmax = radius / rsup is confirmed (g(hmax) >= 0, else status 1) only where the
+    iterates have not shown it already (an iterate with g >= 0 lies at or above the root): g grows like
+    the neighbour count ~ h^3, so Newton from below overshoots and the usual path never needs the pass over
+    the neighbours at hmax. Every exit that has not seen g >= 0 checks it, so the iterates and the result
+    are those of checking first."""
     hmax = radius / rsup
-    gmax = -target  # value at the largest h the search radius allows
-    for k in range(nc):
-        gmax += wk(rr[k] / hmax, kk)
-    if gmax < 0.0:
-        return hmax, 1
+    checked = False  # g(hmax) >= 0 established
     a = 0.0
     b = hmax
     h = min(max(hguess, 1e-3 * hmax), hmax)
+    if h == hmax:
+        gmax = -target
+        for k in range(nc):
+            gmax += wk(rr[k] / hmax, kk)
+        if gmax < 0.0:
+            return hmax, 1
+        checked = True
     for it in range(maxit):
         g = -target
         dg = 0.0
@@ -52,17 +70,26 @@ def _newton_h(rr, nc, hguess, radius, target, tol, maxit, kk, rsup):
             a = h
         else:
             b = h
+            checked = True  # a root lies at or below h <= hmax
         if dg > 0.0:
             hnew = h - g / dg
             if abs(hnew - h) < tol * h:  # before the bracket test: at the root hnew may equal a or b
+                if not checked and not _g_at_least_zero(rr, nc, hmax, target, kk):
+                    return hmax, 1
                 return hnew, 0
         else:
             hnew = 0.5 * (a + b)
         if not (hnew > a and hnew < b):
+            if not checked:
+                if not _g_at_least_zero(rr, nc, hmax, target, kk):
+                    return hmax, 1
+                checked = True
             hnew = 0.5 * (a + b)
             if abs(hnew - h) < tol * h:
                 return hnew, 0
         h = hnew
+    if not checked and not _g_at_least_zero(rr, nc, hmax, target, kk):
+        return hmax, 1
     return h, 2
 
 
