@@ -15,7 +15,8 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
-  radius x height where the disc is resolved (h < H) and the cell holds >= 200 gas particles.
+  radius x height where the disc is resolved (h < H) and the cell holds >= 200 gas particles (measured
+  0.950-1.053 x 0.01 in 34 cells, the grains carried by gas particles: dustsph.attach).
 """
 import numpy as np
 import pytest
@@ -139,14 +140,12 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
     assert lost < 0.01 * d0.sum()
 
 
-@pytest.mark.xfail(reason="measured after 8 orbits (N_gas = 25 000, R_in = 0.5 au, beta = 1 switched): dust-to-gas "
-                   "/ 0.01 per cell 1.09-1.44 within 0.5 H of the midplane and 0.78-1.13 at 1-2 H (columns 1.26-1.00 "
-                   "from 20 au). Physical settling would give <= 6 % (mu ~ 1400 at the midplane); the gas cells keep "
-                   "their mass (0.91-1.09 of the injected state at 95-250 au) while the dust's within 1 H gain 9-27 %: the "
-                   "grains settle numerically, within the first few local orbits. Cause (docs/physics.md, Drag, "
-                   "known limit): the pair sum gives a stiffly coupled grain less than the gas's hold against the "
-                   "star's vertical gravity, which acts in the drift", strict=False)
 def test_1um_dust_follows_the_gas(relaxed_thick):
+    """Dust-to-gas ratio within 20 % of 0.01 in every resolved cell (h < H; 37-250 au, |z| < 2 H) after 8
+    orbits. Measured (N_gas = 25 000, R_in = 0.5 au, 2026-12-17): 34 cells, 0.950-1.053 x 0.01, with 19 764 of
+    the 20 238 grains carried by gas particles (t_s << dt, dustsph.attach). Before the carried grains, with
+    the pair drag alone: 1.09-1.44 x 0.01 within 0.5 H of the midplane (the grains fell through the gas in
+    every drift; docs/physics.md, Drag)."""
     _, sim = dust_run(relaxed_thick, "thick", "1um", 8 * ORBIT)
     p = sim.p
     R, om = _omega(sim, p.pos)
