@@ -194,20 +194,28 @@ class Simulation:
         self.attach_on = (float(phys["drag_attach"]) > 0 and not phys["backreaction"]
                           and phys["drag_scheme"] == "implicit" and self.p.count(DUST) > 0)
         n = self.p.n
+        # carrier_row: row of each grain's carrier in the current arrays (-1: free), remapped where the
+        # particles are re-sorted or compacted; the snapshots hold the carriers' ids
+        self.carrier_row = np.full(n, -1, np.int64)
         if "carrier_id" in extra and len(extra["carrier_id"]) == n:
-            self.carrier_id = np.array(extra["carrier_id"], dtype=np.int64)
+            cid = np.asarray(extra["carrier_id"], dtype=np.int64)
+            order = np.argsort(self.p.ids, kind="stable")
+            att = np.nonzero(cid >= 0)[0]
+            k = np.minimum(np.searchsorted(self.p.ids, cid[att], sorter=order), n - 1)
+            rows = order[k]
+            ok = self.p.ids[rows] == cid[att]
+            self.carrier_row[att[ok]] = rows[ok]
             self.delta = np.array(extra["carrier_delta"], dtype=np.float64).reshape(n, 3)
             self.w = np.array(extra["carrier_w"], dtype=np.float64).reshape(n, 3)
         else:
-            self.carrier_id = np.full(n, -1, np.int64)
             self.delta = np.zeros((n, 3))
             self.w = np.zeros((n, 3))
-        self._carriers = None  # (grain rows, carrier rows) of the attached grains, for the current arrays
+        self._grains = None  # rows of the attached grains (cached until an attachment or the arrays change)
         self.evaluate(vpred)
 
     # ------------------------------------------------------------------ evaluation
     BLOCK_STATE = ("bins", "tick0", "tick1")
-    ATTACH_STATE = ("carrier_id", "delta", "w")  # permuted and compacted with the particles
+    ATTACH_STATE = ("delta", "w")  # permuted and compacted with the particles (carrier_row: remapped)
     PER_PARTICLE = ("acc", "vsig", "trace", "kernel_sum", "rho_gas_at", "rho_dust_at", "h_guess", "vel_pred",
                     "cs", "pres", "theta", "h_factor", "omega_h", "fsw")
 
@@ -330,7 +338,13 @@ class Simulation:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(perm):
                 setattr(self, name, arr[perm])
-        self._carriers = None
+        cr = getattr(self, "carrier_row", None)
+        if cr is not None and len(cr) == len(perm):
+            inv = np.empty_like(perm)
+            inv[perm] = np.arange(len(perm))
+            cr = cr[perm]
+            self.carrier_row = np.where(cr >= 0, inv[np.maximum(cr, 0)], -1)
+        self._grains = None
         return np.ascontiguousarray(vpred[perm])
 
     def _check_finite(self, where: str, targets=None, state_only: bool = False) -> None:
@@ -473,7 +487,7 @@ class Simulation:
         if not ph["gravity"] or n_out == 0:  # the usual case: one compiled pass
             return
         lost, acc = _find_outside(p.pos, rows, r_acc, r_esc)  # few: book these alone
-        self._detach_from(p.ids[lost])
+        self._detach_from(lost)
         s = self.snap
         for k, i in enumerate(lost):
             code = int(p.species[i])
@@ -503,7 +517,12 @@ class Simulation:
             arr = getattr(self, name, None)
             if isinstance(arr, np.ndarray) and len(arr) == len(keep):
                 setattr(self, name, arr.take(rows, axis=0))
-        self._carriers = None
+        cr = getattr(self, "carrier_row", None)
+        if cr is not None and len(cr) == len(keep):
+            new = np.full(len(keep) + 1, -1, np.int64)  # old row -> new row (-1: gone; index -1 -> -1)
+            new[rows] = np.arange(len(rows))
+            self.carrier_row = new[cr[rows]]
+        self._grains = None
         if self._dead is not None:
             self._dead = np.zeros(self.p.n, bool)
             self._alive = None
@@ -761,71 +780,57 @@ class Simulation:
         with np.errstate(divide="ignore"):
             ts = np.where(tr > 0, 3.0 / tr, np.inf)
         lim = float(self.phys["drag_attach"]) * self.particle_timesteps(d)
-        cid = self.carrier_id[d]
-        drop = (cid >= 0) & (ts > 2.0 * lim)
-        self.carrier_id[d[drop]] = -1
-        cid = self.carrier_id[d]
+        cr = self.carrier_row
+        drop = (cr[d] >= 0) & (ts > 2.0 * lim)
+        changed = bool(drop.any())
+        cr[d[drop]] = -1
         dmag = np.sqrt(np.einsum("ij,ij->i", self.delta[d], self.delta[d]))
-        new = ((cid < 0) & (ts < lim)) | ((cid >= 0) & (dmag > attach.REATTACH_DELTA_H * p.h[d]))
+        att = cr[d] >= 0
+        new = (~att & (ts < lim)) | (att & (dmag > attach.REATTACH_DELTA_H * p.h[d]))
         if new.any():
             c = np.empty(int(new.sum()), np.int64)
             attach.nearest_gas(d[new], rows[new], self.offs, self.nbr, p.pos, self.box, p.species, c)
+            cr[d[new]] = c  # -1 where no gas neighbour: the grain stays free
             ok = c >= 0
-            dn = d[new][ok]
-            attach.offsets(dn, c[ok], p.pos, self.box, self.delta)
-            self.carrier_id[d[new]] = -1
-            self.carrier_id[dn] = p.ids[c[ok]]
-        self._carriers = None
-        grains, carriers = self._attached_rows()
-        if len(grains):
-            ts_all = 3.0 / self.trace[grains]
-            upd = np.zeros(p.n, bool)
-            upd[d] = True
-            sel = upd[grains]
-            g, c = grains[sel], carriers[sel]
-            self.w[g] = ts_all[sel][:, None] * (self.acc[g] - self.acc[c])
-        self.stats["attached"] = int(len(grains))
+            attach.offsets(d[new][ok], c[ok], p.pos, self.box, self.delta)
+            changed = True
+        if changed:
+            self._grains = None
+        da = d[cr[d] >= 0]
+        self.w[da] = ts[cr[d] >= 0][:, None] * (self.acc[da] - self.acc[cr[da]])
+        self.stats["attached"] = int(len(self._attached()))
 
-    def _attached_rows(self):
-        """(grain rows, carrier rows) of the attached grains in the current arrays (cached until the
-        particles are re-sorted or compacted, or an attachment changes)."""
-        if self._carriers is None:
-            p = self.p
-            grains = np.nonzero(self.carrier_id >= 0)[0]
-            if not len(grains):
-                self._carriers = (grains, grains)
-            else:
-                order = np.argsort(p.ids, kind="stable")
-                k = np.searchsorted(p.ids, self.carrier_id[grains], sorter=order)
-                k = np.minimum(k, len(order) - 1)
-                carriers = order[k]
-                found = p.ids[carriers] == self.carrier_id[grains]
-                if self._dead is not None:
-                    found &= ~self._dead[carriers]
-                if not found.all():  # a carrier left the arrays: the grain continues free
-                    self.carrier_id[grains[~found]] = -1
-                    grains, carriers = grains[found], carriers[found]
-                self._carriers = (grains, carriers)
-        return self._carriers
+    @property
+    def carrier_id(self) -> np.ndarray:
+        """Id of each particle's carrier (-1: none)."""
+        cr = self.carrier_row
+        return np.where(cr >= 0, self.p.ids[np.maximum(cr, 0)], -1)
+
+    def _attached(self) -> np.ndarray:
+        """Rows of the attached grains (cached until an attachment changes or the arrays do)."""
+        if self._grains is None:
+            self._grains = np.nonzero(self.carrier_row >= 0)[0]
+        return self._grains
 
     def _place_attached(self, dt: float | None = None) -> None:
         """v_d = v_c + w for every attached grain; after a drift by ``dt`` also delta += w dt and
         x_d = x_c + delta (w from the grain's last evaluation)."""
         if not self.attach_on:
             return
-        grains, carriers = self._attached_rows()
+        grains = self._attached()
         if len(grains):
-            attach.place(grains, carriers, self.p.pos, self.p.vel, self.delta, self.w, self.box,
+            attach.place(grains, self.carrier_row, self.p.pos, self.p.vel, self.delta, self.w, self.box,
                          0.0 if dt is None else float(dt), dt is not None)
 
-    def _detach_from(self, lost_ids: np.ndarray) -> None:
-        """The grains carried by the particles ``lost_ids`` (accreted or escaped) continue free."""
-        if not self.attach_on or not len(lost_ids):
+    def _detach_from(self, lost: np.ndarray) -> None:
+        """The grains carried by the particles of rows ``lost`` (accreted or escaped) continue free."""
+        if not self.attach_on or not len(lost):
             return
-        hit = np.isin(self.carrier_id, lost_ids) & (self.carrier_id >= 0)
-        if hit.any():
-            self.carrier_id[hit] = -1
-            self._carriers = None
+        g = self._attached()
+        hit = g[np.isin(self.carrier_row[g], lost)]
+        if len(hit):
+            self.carrier_row[hit] = -1
+            self._grains = None
 
     # ------------------------------------------------------------------ output
     def snapshot(self, config: dict) -> Snapshot:
