@@ -197,7 +197,7 @@ class Simulation:
         # carrier_row: row of each grain's carrier in the current arrays (-1: free), remapped where the
         # particles are re-sorted or compacted; the snapshots hold the carriers' ids
         self.carrier_row = np.full(n, -1, np.int64)
-        if "carrier_id" in extra and len(extra["carrier_id"]) == n:
+        if self.attach_on and "carrier_id" in extra and len(extra["carrier_id"]) == n:
             cid = np.asarray(extra["carrier_id"], dtype=np.int64)
             order = np.argsort(self.p.ids, kind="stable")
             att = np.nonzero(cid >= 0)[0]
