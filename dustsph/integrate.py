@@ -823,11 +823,12 @@ class Simulation:
                          0.0 if dt is None else float(dt), dt is not None)
 
     def _detach_from(self, lost: np.ndarray) -> None:
-        """The grains carried by the particles of rows ``lost`` (accreted or escaped) continue free."""
+        """The grains carried by the particles of rows ``lost`` (accreted or escaped) continue free, and lost
+        grains are carried no more (within a block-step cycle their rows stay until the compaction)."""
         if not self.attach_on or not len(lost):
             return
         g = self._attached()
-        hit = g[np.isin(self.carrier_row[g], lost)]
+        hit = g[np.isin(self.carrier_row[g], lost) | np.isin(g, lost)]
         if len(hit):
             self.carrier_row[hit] = -1
             self._grains = None
@@ -1033,7 +1034,8 @@ def _log_output(sim: Simulation, log, index: int) -> None:
         msg += (f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
                 f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}")
         if sim.attach_on:
-            msg += f"; dust carried by gas particles (t_s << dt, drag_attach) {int(np.count_nonzero(sim.carrier_id >= 0))}"
+            carried = int(np.count_nonzero(sim.carrier_row >= 0))
+            msg += f"; dust carried by gas particles (t_s << dt, drag_attach) {carried}"
         _warn_overdamping(sim, log)
     log(msg)
 

@@ -6,11 +6,12 @@
   the physical terminal velocity -Omega^2 t_s z: measured 1.022, 1.022 of it (mean over 0.2-0.7 H and 0.7-1.2 H;
   tolerance 10 %) after Omega t = 1; the grains' displacement relative to their carriers is the integral of
   it: 1.023, 1.018 (tolerance 15 %).
-- Disc (5000 + 5000 particles, R_in = 5 au, 1 um, from the unrelaxed set-up, h/H ~ 2): the two-fluid kick
-  lets stiffly coupled grains fall through the gas (docs/physics.md, Drag); carried, the dust-to-gas ratio
-  within 1 H stays within 10 % of 0.01 at 10-100 au after 30 yr (measured 0.97-1.07 x 0.01; without carriers
-  0.41-1.05), and every carrier is a live gas particle. The rest is the terminal drift w of the TVA in a gas
-  that is far from equilibrium: 96 % of the grains keep their twin as carrier.
+- Disc (5000 + 5000 particles, R_in = 5 au, accretion radius 4.5 au so that carriers are lost, 1 um, from
+  the unrelaxed set-up, h/H ~ 2): the pair drag's kick lets stiffly coupled grains fall through the gas
+  (docs/physics.md, Drag); carried, the dust-to-gas ratio within 1 H stays within 10 % of 0.01 at 10-100 au
+  after 30 yr (measured 0.96-0.99 x 0.01; without carriers 0.41-1.05), every carrier is a live gas
+  particle and every offset is within h. The rest is the terminal drift w of the TVA in a gas that is far
+  from equilibrium (most grains keep their gas twin as carrier).
 - 1 cm grains (t_s >> dt) are never attached; a resumed run with attached grains is bitwise the same; a
   negative drag_attach is refused.
 """
@@ -75,7 +76,7 @@ def test_weakly_coupled_grains_are_never_carried(column):
 
 
 def _disc(attach):
-    gas = setups.make("disc", ["N_gas=5000", "R_in_au=5", "seed=7"])
+    gas = setups.make("disc", ["N_gas=5000", "R_in_au=5", "r_acc_au=4.5", "seed=7"])
     sim = Simulation(add_dust(gas, "1um", dust_fraction=0.01), {"drag_attach": attach})
     t_end = sim.time + 30.0 / units.UTIME_YR
     while sim.time < t_end * (1 - 1e-12):
@@ -107,6 +108,8 @@ def test_carried_1um_grains_stay_in_the_gas_of_a_disc():
     d, c = _carriers(sim)  # every carrier is a live gas particle of the arrays
     assert len(d) > 0.9 * sim.p.count(DUST)
     assert np.all(sim.p.species[c] == GAS)
+    assert sim.snap.accreted_count[GAS] > 0  # carriers were lost on the way: their grains went on free
+    assert np.all(np.linalg.norm(sim.delta[d], axis=1) <= sim.p.h[d] * 1.01 + 1e-12)  # re-attached beyond h
 
 
 def test_resume_with_carried_grains_is_bitwise(column, tmp_path):
