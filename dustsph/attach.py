@@ -54,8 +54,7 @@ def nearest_gas(targets, rows, offs, nbr, pos, box, species, out):
 @nb.njit(cache=True, parallel=True)
 def place(grains, carriers, pos, vel, delta, w, box, dt, positions):
     """v_d = v_c + w for every attached grain (carriers[d]: the row of grain d's carrier); with ``positions``
-    (after a drift by dt) first
-    delta += w dt, then x_d = x_c + delta (wrapped into periodic axes)."""
+    (after a drift by dt) first delta += w dt, then x_d = x_c + delta (wrapped into periodic axes)."""
     for t in nb.prange(grains.shape[0]):
         d = grains[t]
         c = carriers[d]
