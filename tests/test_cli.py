@@ -64,12 +64,16 @@ def test_disc_thread_count_independence(tmp_path):
     assert "(beta, switch 0." in start  # the disc's beta term and its mean Balsara switch per radius
     disp = [float(x.split(",")[0]) for x in end.split("sigma_R/c_s ")[1:]]
     assert len(disp) >= 4 and max(disp) > 0.01
-    dic = tmp_path / "dust.h5"
-    dustsph("add-dust", relaxed, "--grain-size", "1mm", "-o", dic)
-    for n in (1, 2):
-        dustsph("run", dic, "--duration", "0.02orbits", "--dt-out", "0.02orbits", "-o", tmp_path / f"d{n}",
-                "--quiet", threads=n)
-    _same_snapshots(tmp_path / "d1" / "snap_00001.h5", tmp_path / "d2" / "snap_00001.h5")
+    for grain in ("1mm", "1um"):  # 1 um: grains carried by gas particles (dustsph.attach)
+        dic = tmp_path / f"dust_{grain}.h5"
+        dustsph("add-dust", relaxed, "--grain-size", grain, "-o", dic)
+        for n in (1, 2):
+            dustsph("run", dic, "--duration", "0.02orbits", "--dt-out", "0.02orbits", "-o",
+                    tmp_path / f"d{n}_{grain}", "--quiet", threads=n)
+        _same_snapshots(tmp_path / f"d1_{grain}" / "snap_00001.h5", tmp_path / f"d2_{grain}" / "snap_00001.h5")
+    log = (tmp_path / "d2_1um" / "run.log").read_text()
+    carried = [int(x.split()[0]) for x in log.split("dust carried by gas particles (t_s << dt, drag_attach) ")[1:]]
+    assert carried and carried[-1] > 0
 
 
 def test_resume_gives_identical_final_snapshot(mixture_ic, tmp_path):
