@@ -440,25 +440,30 @@ class Simulation:
         self.timers["drag"] += _time.perf_counter() - t0
 
     def drift(self, dt: float) -> None:
-        """Drift every particle by dt (within a block-step cycle: every live one, see :meth:`_remove_lost`)."""
+        """Drift every particle by dt (within a block-step cycle: every live one, see :meth:`_remove_lost`);
+        grains carried by a gas particle are placed at their carrier afterwards, not drifted, and the
+        accretion and finite checks see them there."""
         p = self.p
         ph = self.phys
         t0 = _time.perf_counter()
         targets = self._alive if self._alive is not None else np.arange(p.n, dtype=np.int64)
+        moved = targets
+        if self.attach_on and len(self._attached()):
+            moved = targets[self.carrier_row[targets] < 0]
         if ph["gravity"] and ph["gravity_integrator"] == "kepler":
-            drift_kepler(targets, p.pos, p.vel, float(ph["M_star"]), dt)
+            drift_kepler(moved, p.pos, p.vel, float(ph["M_star"]), dt)
             self.stats["grav_substeps_max"] = 1
         elif ph["gravity"]:
             nsub = np.zeros(p.n, np.int64)
-            drift_in_star_field(targets, p.pos, p.vel, p.h, float(ph["M_star"]), ph["grav_C"], ph["grav_orbit"],
+            drift_in_star_field(moved, p.pos, p.vel, p.h, float(ph["M_star"]), ph["grav_C"], ph["grav_orbit"],
                                 dt, nsub)
             self.stats["grav_substeps_max"] = int(nsub.max()) if p.n else 0
             self.stats["grav_substeps_mean"] = float(nsub.mean()) if p.n else 0.0
         else:
-            drift_free(targets, p.pos, p.vel, dt, self.box)
+            drift_free(moved, p.pos, p.vel, dt, self.box)
+        self._place_attached(dt)
         self.timers["gravity"] += _time.perf_counter() - t0
         self._remove_lost(targets)
-        self._place_attached(dt)
 
     def _drift_checked(self, dt: float) -> None:
         """:meth:`drift`, then the finite check of positions and velocities (from the drift's own scan:
