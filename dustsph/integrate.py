@@ -403,9 +403,10 @@ class Simulation:
             return lo * 2.0**k
         return float(dt.min())
 
-    def ts_min(self) -> float:
-        """Smallest effective stopping time 3 / trace(M) over dust particles."""
-        tr = self.trace[self.p.species == DUST]
+    def ts_min(self, rows: np.ndarray | None = None) -> float:
+        """Smallest effective stopping time 3 / trace(M) over dust particles (among ``rows``)."""
+        tr = self.trace if rows is None else self.trace[rows]
+        tr = tr[(self.p.species if rows is None else self.p.species[rows]) == DUST]
         tr = tr[tr > 0]
         return 3.0 / float(tr.max()) if len(tr) else math.inf
 
@@ -417,17 +418,20 @@ class Simulation:
             p.vel += tau * self.acc
             return
         t0 = _time.perf_counter()
+        targets = np.arange(p.n, dtype=np.int64)
+        if self.attach_on and len(self._attached()):  # carried grains take their carrier's velocity below
+            targets = targets[self.carrier_row < 0]
         nsub = int(ph["drag_substeps"])
         if nsub <= 0:
             nsub = int(min(ph["drag_max_substeps"],
-                           max(1, math.ceil(tau / (ph["drag_substep_factor"] * self.ts_min())))))
+                           max(1, math.ceil(tau / (ph["drag_substep_factor"] * self.ts_min(targets))))))
         self.stats["drag_substeps"] = nsub
-        targets = np.arange(p.n, dtype=np.int64)
         if not ph["backreaction"]:
+            m = len(targets)
             vout = np.empty_like(p.vel)
             implicit_dust(targets, targets, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, p.vel,
-                          np.zeros(p.n), self.acc, np.full(p.n, tau), np.full(p.n, nsub, np.int64), vout)
-            p.vel[:] = vout
+                          np.zeros(m), self.acc, np.full(m, tau), np.full(m, nsub, np.int64), vout)
+            p.vel[targets] = vout[targets]
         else:
             d = tau / nsub
             for _ in range(nsub):
@@ -564,12 +568,15 @@ class Simulation:
         if not self.has_drag or ph["drag_scheme"] == "explicit":
             p.vel[targets] += tau[:, None] * self.acc[targets]
         elif not ph["backreaction"]:
-            nsub = self._drag_substeps(targets, tau)
-            vout = np.empty_like(p.vel)
             rows = np.arange(len(targets), dtype=np.int64)
-            implicit_dust(targets, rows, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, vT,
-                          tau if closing else np.zeros(len(targets)), self.acc, tau, nsub, vout)
-            p.vel[targets] = vout[targets]
+            if self.attach_on and len(self._attached()):  # carried grains take their carrier's velocity below
+                rows = rows[self.carrier_row[targets] < 0]
+            free, tau_f = targets[rows], tau[rows]
+            nsub = self._drag_substeps(free, tau_f)
+            vout = np.empty_like(p.vel)
+            implicit_dust(free, rows, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, vT,
+                          tau_f if closing else np.zeros(len(free)), self.acc, tau_f, nsub, vout)
+            p.vel[free] = vout[free]
             self._place_attached()
         else:
             nsub = int(self._drag_substeps(targets, tau).max()) if len(targets) else 1
