@@ -39,22 +39,31 @@ MAX_SPAN = 20  # a cycle spans at most 2^MAX_SPAN of the smallest steps
 
 
 @nb.njit(cache=True, parallel=True)
-def limit_bins(targets, offs, nbr, bins, b):
+def limit_bins(targets, offs, nbr, bins, b, maxit=64):
     """Saitoh & Makino: the new bin b[t] of each target is raised to at least max_j bins[j] - 1 over its
-    neighbours (other targets with their new bins). One Jacobi sweep: each target reads the bins before
-    the sweep and writes only its own, so the result does not depend on the thread count."""
+    neighbours (other targets with their new bins), by Jacobi sweeps until none changes (at most maxit):
+    each sweep reads the bins of the one before and each target writes only its own, so the result does
+    not depend on the thread count."""
     nb_ = bins.copy()
-    for t in nb.prange(targets.shape[0]):
-        nb_[targets[t]] = b[t]
-    out = b.copy()
-    for t in nb.prange(targets.shape[0]):
-        m = out[t]
-        for k in range(offs[t], offs[t + 1]):
-            bj = nb_[nbr[k]] - 1
-            if bj > m:
-                m = bj
-        out[t] = m
-    return out
+    b = b.copy()
+    out = np.empty_like(b)
+    for it in range(maxit):
+        for t in nb.prange(targets.shape[0]):
+            nb_[targets[t]] = b[t]
+        changed = 0
+        for t in nb.prange(targets.shape[0]):
+            m = b[t]
+            for k in range(offs[t], offs[t + 1]):
+                bj = nb_[nbr[k]] - 1
+                if bj > m:
+                    m = bj
+            out[t] = m
+            if m != b[t]:
+                changed += 1
+        b[:] = out
+        if changed == 0:
+            break
+    return b
 
 
 @nb.njit(cache=True)
@@ -129,10 +138,13 @@ def _first_nonfinite_serial(a, rows):
     return -1
 
 
+PARALLEL_MIN_ROWS = 5_000  # below this a serial pass is faster than waking the threads (measured: equal at ~3000)
+
+
 def _first_nonfinite(a, rows):
-    """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1 (a parallel count
-    first: the usual case, all finite, costs one parallel pass)."""
-    if _count_nonfinite(a, rows) == 0:
+    """Index of the first of ``rows`` with a non-finite entry in a (n, k) array, or -1 (for many rows a
+    parallel count first: the usual case, all finite, costs one parallel pass)."""
+    if len(rows) >= PARALLEL_MIN_ROWS and _count_nonfinite(a, rows) == 0:
         return -1
     return _first_nonfinite_serial(a, rows)
 
@@ -144,6 +156,52 @@ def _predict(vel, acc, tick0, tick1, T, dtick, out):
         f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
         for k in range(3):
             out[i, k] = vel[i, k] + acc[i, k] * f
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _step_limits(rows, cs, vsig, h, acc, trace, pos, species, courant, zeta, beta, force_factor, drag3,
+                 drag_fac, dt_orbit, m_star, dt_max, out):
+    """Step limit of each of ``rows`` (see Simulation.particle_timesteps): Courant, force, explicit drag
+    (drag3 = 3 explicit_drag_factor, 0: none; drag_fac 2 with backreaction), orbit (dt_orbit > 0: where
+    the particle is gas or has drag partners; a free grain follows its exact Kepler orbit), dt_max > 0.
+    A NaN input gives a NaN limit (the caller's checks name it)."""
+    for t in nb.prange(rows.shape[0]):
+        i = rows[t]
+        c = cs[i]
+        dt = courant * (h[i] / (c + 0.6 * (zeta * c + beta * vsig[i])))
+        a = np.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1] + acc[i, 2] * acc[i, 2])
+        if a > 0.0 or a != a:
+            x = force_factor * np.sqrt(h[i] / a)
+            if not x >= dt:
+                dt = x
+        tr = trace[i]
+        if drag3 > 0.0 and (tr > 0.0 or tr != tr):
+            x = drag3 / (drag_fac * tr)
+            if not x >= dt:
+                dt = x
+        if dt_orbit > 0.0 and (species[i] == GAS or tr > 0.0):
+            r = np.sqrt(pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2])
+            x = dt_orbit * np.sqrt(r * r * r / m_star)
+            if not x >= dt:
+                dt = x
+        if dt_max > 0.0 and dt_max < dt:
+            dt = dt_max
+        out[t] = dt
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _drag_substep_counts(targets, trace, tau, factor, nmax, out):
+    """Implicit drag substeps of each target: ceil(tau / (factor t_s)), t_s = 3 / trace, within [1, nmax]
+    (1 without drag partners)."""
+    for t in range(targets.shape[0]):
+        tr = trace[targets[t]]
+        n = 1.0
+        if tr > 0.0:
+            n = np.ceil(tau[t] / (factor * (3.0 / tr)))
+            if n != n:
+                n = 1.0
+            n = min(max(n, 1.0), nmax)
+        out[t] = int(n)
 
 
 class SimulationError(RuntimeError):
@@ -362,31 +420,21 @@ class Simulation:
     # ------------------------------------------------------------------ step size
     def particle_timesteps(self, idx=None) -> np.ndarray:
         """Step limits of each particle (or of ``idx``): Courant h / (c + 0.6 (zeta c + beta mu_max)), force
-        sqrt(h / |a|), explicit drag (the implicit scheme sets no limit), and dt_max."""
+        sqrt(h / |a|), explicit drag (the implicit scheme sets no limit), the orbit where hydro or drag
+        kicks perturb it, and dt_max (one compiled pass: :func:`_step_limits`)."""
         ph = self.phys
         p = self.p
-        sl = slice(None) if idx is None else idx
+        rows = np.arange(p.n, dtype=np.int64) if idx is None else np.asarray(idx, dtype=np.int64)
         if ph["dt_fixed"] > 0:
-            return np.full(p.n if idx is None else len(idx), float(ph["dt_fixed"]))
-        cs = self.cs[sl]
-        sig = cs + 0.6 * (ph["zeta"] * cs + ph["av_beta"] * self.vsig[sl])
-        dt = ph["courant"] * (p.h[sl] / sig)
-        a = self.acc[sl]
-        amag = np.sqrt(np.einsum("ij,ij->i", a, a))
-        with np.errstate(divide="ignore"):
-            dt = np.minimum(dt, ph["force_factor"] * np.sqrt(p.h[sl] / amag))
-            if self.has_drag and ph["drag_scheme"] == "explicit":
-                fac = 2.0 if ph["backreaction"] else 1.0
-                dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / (fac * self.trace[sl]))
-        if ph["gravity"] and ph["dt_orbit"] > 0:
-            # resolve the orbit where hydro or drag kicks perturb it (the kick-drift split is accurate to
-            # (Omega dt)^2); a dust particle without gas partners just follows its exact Kepler orbit
-            r = np.sqrt(np.einsum("ij,ij->i", p.pos[sl], p.pos[sl]))
-            perturbed = (p.species[sl] == GAS) | (self.trace[sl] > 0)
-            dt = np.where(perturbed, np.minimum(dt, ph["dt_orbit"] * np.sqrt(r**3 / ph["M_star"])), dt)
-        if ph["dt_max"] > 0:
-            dt = np.minimum(dt, ph["dt_max"])
-        return dt
+            return np.full(len(rows), float(ph["dt_fixed"]))
+        explicit = self.has_drag and ph["drag_scheme"] == "explicit"
+        orbit = float(ph["dt_orbit"]) if ph["gravity"] and ph["dt_orbit"] > 0 else 0.0
+        out = np.empty(len(rows))
+        _step_limits(rows, self.cs, self.vsig, p.h, self.acc, self.trace, p.pos, p.species, float(ph["courant"]),
+                     float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
+                     float(ph["explicit_drag_factor"]) * 3.0 if explicit else 0.0,
+                     2.0 if ph["backreaction"] else 1.0, orbit, float(ph["M_star"]), float(ph["dt_max"]), out)
+        return out
 
     def timestep(self) -> float:
         """The global step (BF05): the smallest particle limit; with block steps the cycle length, the
@@ -573,10 +621,10 @@ class Simulation:
                 rows = rows[self.carrier_row[targets] < 0]
             free, tau_f = targets[rows], tau[rows]
             nsub = self._drag_substeps(free, tau_f)
-            vout = np.empty_like(p.vel)
+            # in place: each target reads its own velocity before writing it, its partners' from vT
+            assert vT is not p.vel
             implicit_dust(free, rows, self.offs, self.nbr, p.pos, self.box, self.coef, p.vel, vT,
-                          tau_f if closing else np.zeros(len(free)), self.acc, tau_f, nsub, vout)
-            p.vel[free] = vout[free]
+                          tau_f if closing else np.zeros(len(free)), self.acc, tau_f, nsub, p.vel)
             self._place_attached()
         else:
             nsub = int(self._drag_substeps(targets, tau).max()) if len(targets) else 1
@@ -598,13 +646,11 @@ class Simulation:
         ph = self.phys
         if int(ph["drag_substeps"]) > 0:
             return np.full(len(targets), int(ph["drag_substeps"]), np.int64)
-        tr = self.trace[targets]
-        with np.errstate(divide="ignore"):
-            ts = np.where(tr > 0, 3.0 / tr, np.inf)
-            n = np.ceil(tau / (ph["drag_substep_factor"] * ts))
-        n = np.clip(np.nan_to_num(n, nan=1.0, posinf=float(ph["drag_max_substeps"])), 1, ph["drag_max_substeps"])
+        n = np.empty(len(targets), np.int64)
+        _drag_substep_counts(targets, self.trace, np.ascontiguousarray(tau, dtype=np.float64),
+                             float(ph["drag_substep_factor"]), float(ph["drag_max_substeps"]), n)
         self.stats["drag_substeps"] = int(n.max()) if len(n) else 0
-        return n.astype(np.int64)
+        return n
 
     def _predicted(self, T: int, dtick: float) -> np.ndarray:
         """Velocities at tick T: v + a (T - t_mid) for particles in the middle of their step."""
@@ -687,7 +733,8 @@ class Simulation:
             tk0 = _time.perf_counter()
             p = self.p
             tau_c = 0.5 * (self.tick1[active] - self.tick0[active]) * dtick
-            self._update_attachment(active)
+            dt_act = self.particle_timesteps(active)  # the kicks below change none of its inputs
+            self._update_attachment(active, dt_act)
             # predicted velocities at T: unchanged for the inactive particles since vpred (a full evaluation
             # re-sorts the particles: predict again), the new accelerations for the active ones
             vT = self._predicted(T, dtick) if T == top else vpred
@@ -703,7 +750,7 @@ class Simulation:
                 self.timers["kicks+bins"] += _time.perf_counter() - tk0
                 break
             # new bins of the active particles
-            b = self._bins(self.particle_timesteps(active), DT)
+            b = self._bins(dt_act, DT)
             b = np.maximum(b, self.bins[active] - 1)  # grow the step by at most a factor 2 at a time
             step = top >> b
             mis = (T % step) != 0
@@ -723,12 +770,7 @@ class Simulation:
     def _limit(self, active: np.ndarray, bins: np.ndarray, b: np.ndarray) -> np.ndarray:
         """New bins b of the active particles raised until none is more than one bin above a neighbour
         (among the active ones with their new bins; inactive ones are woken instead)."""
-        for _ in range(64):
-            nb_ = limit_bins(active, self.offs, self.nbr, bins, b)
-            if np.array_equal(nb_, b):
-                return b
-            b = nb_
-        return b
+        return limit_bins(active, self.offs, self.nbr, bins, np.ascontiguousarray(b, dtype=np.int64))
 
     def _wake(self, active: np.ndarray, T: int, top: int, dtick: float) -> None:
         """Saitoh & Makino: an inactive neighbour j of an active particle in bin b must be in bin >= b - 1;
@@ -774,13 +816,13 @@ class Simulation:
         self._check_finite("step")
 
     # ------------------------------------------------------------------ carried grains (dustsph.attach)
-    def _update_attachment(self, targets: np.ndarray) -> None:
+    def _update_attachment(self, targets: np.ndarray, dt_limit: np.ndarray | None = None) -> None:
         """After an evaluation of ``targets`` (rows of the current lists): attach the dust targets with
         t_s < drag_attach x their step limit (:meth:`particle_timesteps`, not the step taken, which an
         output time may cut short) to their nearest gas neighbour, detach those with t_s > 2 drag_attach x
         the limit (between the two a grain keeps its state: no flapping), give a new carrier where
         |delta| > REATTACH_DELTA_H h, and set each attached grain's terminal drift w = t_s (a_d - a_c)
-        from the new accelerations."""
+        from the new accelerations. ``dt_limit``: the targets' step limits, where the caller has them."""
         if not self.attach_on:
             return
         p = self.p
@@ -791,7 +833,7 @@ class Simulation:
         tr = self.trace[d]
         with np.errstate(divide="ignore"):
             ts = np.where(tr > 0, 3.0 / tr, np.inf)
-        lim = float(self.phys["drag_attach"]) * self.particle_timesteps(d)
+        lim = float(self.phys["drag_attach"]) * (self.particle_timesteps(d) if dt_limit is None else dt_limit[rows])
         cr = self.carrier_row
         drop = (cr[d] >= 0) & (ts > 2.0 * lim)
         changed = bool(drop.any())
