@@ -18,6 +18,8 @@ and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` hol
 of a trivially parallel compute loop and of a random gather on this machine (:func:`machine_ceiling`), the
 bound of any code's loops here. Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps,
 particle updates, wall time), measured when the run covers 1000 yr and scaled from the run otherwise.
+With ``--repeat N`` every case runs N times (the thread counts alternating) and the fastest run is reported,
+the walls of all under ``wall_s_runs``: on a shared machine the fastest is the least disturbed.
 """
 from __future__ import annotations
 
@@ -191,6 +193,8 @@ def _describe(r: dict) -> str:
              + (f" (scaled from {r['simulated_yr']:g} yr)" if o["scaled"] else ""),
              f"  phases [s]: {ph}", f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
              f"{r['compile_or_cache_load_s']:.1f} s (excluded)"]
+    if len(r.get("wall_s_runs", [])) > 1:
+        lines.insert(2, "  fastest of " + ", ".join(f"{w:.1f}" for w in r["wall_s_runs"]) + " s")
     if "wall_s" in ref:
         lines.append(f"  reference (Phantom, same machine kind, 2 threads): {ref['wall_s']:.0f} s, "
                      f"{ref['particle_updates']:.2g} updates, {ref['updates_per_s_per_core']:,.0f} per s per core")
@@ -210,11 +214,19 @@ def main(args) -> None:
 
     physics: dict = {}
     apply_settings(getattr(args, "set", None) or [], {}, {}, physics)
+    repeat = int(getattr(args, "repeat", 1))
+    if repeat < 1:
+        raise ValueError(f"--repeat {repeat}: must be >= 1")
     cases = []
     for r_in in radii:
         years = args.years if r_in >= 1.0 else args.years_inner
+        runs: dict = {nt: [] for nt in threads}
+        for _ in range(repeat):  # thread counts alternate, so that a slow spell of the machine hits all alike
+            for nt in threads:
+                runs[nt].append(run_case(args.n_gas, r_in, years, nt, args.time_stepping, physics))
         for nt in threads:
-            r = run_case(args.n_gas, r_in, years, nt, args.time_stepping, physics)
+            r = min(runs[nt], key=lambda c: c["wall_s"])  # the fastest: the least disturbed by other load
+            r["wall_s_runs"] = [c["wall_s"] for c in runs[nt]]
             cases.append(r)
             if not args.json:
                 print(_describe(r), flush=True)

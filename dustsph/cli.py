@@ -214,6 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--time-stepping", default="block", choices=["block", "global"], help="disc: step scheme")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25")
+    s.add_argument("--repeat", type=int, default=1,
+                   help="disc: runs per case, the fastest reported (a shared machine's load varies)")
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 

@@ -423,7 +423,14 @@ def leaf_groups(tree: Tree, targets: np.ndarray):
     (order, sorted targets, group starts): sorted = targets[order]."""
     if tree.rank is None:
         tree.rank, tree.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(tree.pos))
-    order = np.argsort(tree.rank[targets], kind="stable")
+    rank = tree.rank[targets]
+    n = len(tree.pos)
+    if len(targets) > n // 32:  # many targets: place each at its slot (O(N)) instead of sorting
+        slot = np.full(n, -1, np.int64)
+        slot[rank] = np.arange(len(targets))
+        order = slot[slot >= 0]
+    else:
+        order = np.argsort(rank, kind="stable")
     st = np.ascontiguousarray(targets[order])
     gid = tree.leaf_of[st]
     brk = np.nonzero(np.diff(gid))[0] + 1

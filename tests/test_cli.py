@@ -220,11 +220,20 @@ def test_bench_disc_reports_the_machine_ceiling():
     efficiency of a trivially parallel loop and of a random gather (both sane fractions)."""
     import json
 
-    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--json")
-    ceiling = json.loads(r.stdout)["machine_ceiling"]
+    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--repeat", 2,
+                "--json")
+    out = json.loads(r.stdout)
+    for case in out["cases"]:  # each case twice, the fastest reported
+        assert len(case["wall_s_runs"]) == 2 and case["wall_s"] == min(case["wall_s_runs"])
+    ceiling = out["machine_ceiling"]
     assert ceiling["threads"] == 2
     for key in ("compute_efficiency", "gather_efficiency"):
         assert 0.2 < ceiling[key] < 1.2, (key, ceiling)
+
+
+def test_bench_disc_refuses_no_repeat():
+    r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--repeat", 0, check=False)
+    assert r.returncode == 2 and "--repeat 0" in r.stderr
 
 
 def test_bench_disc_json_keys():
