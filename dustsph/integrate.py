@@ -172,17 +172,17 @@ def _step_limits(rows, cs, vsig, h, acc, trace, pos, species, courant, zeta, bet
         a = np.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1] + acc[i, 2] * acc[i, 2])
         if a > 0.0 or a != a:
             x = force_factor * np.sqrt(h[i] / a)
-            if not x >= dt:
+            if x < dt or x != x:  # min, NaN-propagating as np.minimum
                 dt = x
         tr = trace[i]
         if drag3 > 0.0 and (tr > 0.0 or tr != tr):
             x = drag3 / (drag_fac * tr)
-            if not x >= dt:
+            if x < dt or x != x:  # min, NaN-propagating as np.minimum
                 dt = x
         if dt_orbit > 0.0 and (species[i] == GAS or tr > 0.0):
             r = np.sqrt(pos[i, 0] * pos[i, 0] + pos[i, 1] * pos[i, 1] + pos[i, 2] * pos[i, 2])
             x = dt_orbit * np.sqrt(r * r * r / m_star)
-            if not x >= dt:
+            if x < dt or x != x:  # min, NaN-propagating as np.minimum
                 dt = x
         if dt_max > 0.0 and dt_max < dt:
             dt = dt_max
@@ -434,6 +434,12 @@ class Simulation:
                      float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
                      float(ph["explicit_drag_factor"]) * 3.0 if explicit else 0.0,
                      2.0 if ph["backreaction"] else 1.0, orbit, float(ph["M_star"]), float(ph["dt_max"]), out)
+        bad = np.nonzero(~(out > 0))[0]  # NaN or not positive: no bin could hold it
+        if len(bad):
+            i = rows[bad[0]]
+            raise SimulationError(f"t={self.time:.6g}: step limit {out[bad[0]]:.6g} of particle id {int(p.ids[i])} "
+                                  f"(h {p.h[i]:.6g}, c_s {self.cs[i]:.6g}, |a| {np.linalg.norm(self.acc[i]):.6g}); "
+                                  f"{len(bad)} particle(s) without a finite positive step")
         return out
 
     def timestep(self) -> float:
