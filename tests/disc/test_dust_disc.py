@@ -12,6 +12,8 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
   plain 1.215; xfail, see its reason). With BF05's beta = 0: 1 mm 0.940, 100 um 0.769. Because the 1 mm
   grains at 1 < mu < 2 are underdamped, not in the strong-drag limit, a second check compares with the same
   grains as isolated particles and applies Garaud's formula only where those follow it (mu >= 5).
+  Rerun 2026-12-17 with the carried grains (drag_attach = 0.1; dustsph.attach): 100 um 0.794 (58 245 grains;
+  plain 0.847); 1 mm 1.381 (isolated 1.644); mu >= 5: 1 mm 0.879 (isolated 1.025), 100 um 0.928 (1.068).
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
