@@ -138,7 +138,9 @@ def _first_nonfinite_serial(a, rows):
     return -1
 
 
-PARALLEL_MIN_ROWS = 5_000  # below this a serial pass is faster than waking the threads (measured: equal at ~3000)
+# below this many rows a serial pass is faster than waking the threads (crossover measured at 1 000-10 000
+# rows, quiet to loaded host)
+PARALLEL_MIN_ROWS = 5_000
 
 
 def _first_nonfinite(a, rows):
@@ -430,16 +432,17 @@ class Simulation:
         explicit = self.has_drag and ph["drag_scheme"] == "explicit"
         orbit = float(ph["dt_orbit"]) if ph["gravity"] and ph["dt_orbit"] > 0 else 0.0
         out = np.empty(len(rows))
-        _step_limits(rows, self.cs, self.vsig, p.h, self.acc, self.trace, p.pos, p.species, float(ph["courant"]),
-                     float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
+        _step_limits(rows, self.cs, self.vsig, p.h, self.acc, self.trace, p.pos, p.species,
+                     float(ph["courant"]), float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
                      float(ph["explicit_drag_factor"]) * 3.0 if explicit else 0.0,
                      2.0 if ph["backreaction"] else 1.0, orbit, float(ph["M_star"]), float(ph["dt_max"]), out)
         bad = np.nonzero(~(out > 0))[0]  # NaN or not positive: no bin could hold it
         if len(bad):
             i = rows[bad[0]]
-            raise SimulationError(f"t={self.time:.6g}: step limit {out[bad[0]]:.6g} of particle id {int(p.ids[i])} "
-                                  f"(h {p.h[i]:.6g}, c_s {self.cs[i]:.6g}, |a| {np.linalg.norm(self.acc[i]):.6g}); "
-                                  f"{len(bad)} particle(s) without a finite positive step")
+            raise SimulationError(f"t={self.time:.6g}: step limit {out[bad[0]]:.6g} of particle id "
+                                  f"{int(p.ids[i])} (h {p.h[i]:.6g}, c_s {self.cs[i]:.6g}, |a| "
+                                  f"{np.linalg.norm(self.acc[i]):.6g}); {len(bad)} particle(s) without a "
+                                  f"finite positive step")
         return out
 
     def timestep(self) -> float:
@@ -839,7 +842,8 @@ class Simulation:
         tr = self.trace[d]
         with np.errstate(divide="ignore"):
             ts = np.where(tr > 0, 3.0 / tr, np.inf)
-        lim = float(self.phys["drag_attach"]) * (self.particle_timesteps(d) if dt_limit is None else dt_limit[rows])
+        dt_d = self.particle_timesteps(d) if dt_limit is None else dt_limit[rows]
+        lim = float(self.phys["drag_attach"]) * dt_d
         cr = self.carrier_row
         drop = (cr[d] >= 0) & (ts > 2.0 * lim)
         changed = bool(drop.any())

@@ -1,5 +1,5 @@
-"""Per-particle step limits (Simulation.particle_timesteps, one compiled pass) against the formulas written out
-in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac trace),
+"""Per-particle step limits (Simulation.particle_timesteps, one compiled pass) against the formulas written
+out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac trace),
 the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that is NaN
 (or not positive) stops the run naming the particle."""
 import numpy as np
@@ -19,7 +19,8 @@ def _reference(sim):
     with np.errstate(divide="ignore"):
         dt = np.minimum(dt, ph["force_factor"] * np.sqrt(p.h / amag))
         if sim.has_drag and ph["drag_scheme"] == "explicit":
-            dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / ((2.0 if ph["backreaction"] else 1.0) * sim.trace))
+            fac = 2.0 if ph["backreaction"] else 1.0
+            dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / (fac * sim.trace))
     if ph["gravity"] and ph["dt_orbit"] > 0:
         r = np.linalg.norm(p.pos, axis=1)
         perturbed = (p.species == GAS) | (sim.trace > 0)
