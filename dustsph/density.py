@@ -341,7 +341,7 @@ def _repair(offs, nbr, where, grow, go, gn):
         b = slot[t]
         n_own = go[b + 1] - go[b] if b >= 0 else offs[t + 1] - offs[t]
         new[t + 1] = new[t] + n_own + extra[t]
-    out = np.empty(new[-1], np.int64)
+    out = np.empty(new[-1], nbr.dtype)
     fill = np.zeros(nt, np.int64)
     for t in nb.prange(nt):
         b = slot[t]

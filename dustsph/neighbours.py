@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 LEAF = 12
+IDX = np.int32  # particle indices in the candidate and neighbour lists (half the memory traffic of int64)
 
 
 @nb.njit(cache=True, inline="always")
@@ -298,7 +299,7 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
     ghi = np.empty((ng, 3))
     grad = np.zeros(ng)
     ccount = np.zeros(ng + 1, np.int64)
-    buf = np.empty(ng * cap, np.int64)
+    buf = np.empty(ng * cap, IDX)
     for g in nb.prange(ng):
         for k in range(3):
             glo[g, k] = np.inf
@@ -312,7 +313,7 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
         ccount[g + 1] = _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo,
                                     hi, hmax, h, buf[g * cap:(g + 1) * cap], cap)
     coffs = np.cumsum(ccount)
-    cand = np.empty(coffs[-1], np.int64)
+    cand = np.empty(coffs[-1], IDX)
     for g in nb.prange(ng):
         s = coffs[g]
         n = coffs[g + 1] - s
@@ -392,7 +393,7 @@ def select_pairs(targets, gstart, coffs, cand, pos, box, h, radius, mode):
                 c += ok
             counts[t + 1] = c
     offs = np.cumsum(counts)
-    nbr = np.empty(offs[-1], np.int64)
+    nbr = np.empty(offs[-1], IDX)
     for g in nb.prange(ng):
         nc = coffs[g + 1] - coffs[g]
         for t in range(gstart[g], gstart[g + 1]):
@@ -463,7 +464,7 @@ def grouped(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray, 
 
 @nb.njit(cache=True, parallel=True)
 def _reorder(offs_s, nbr_s, offs, inv):
-    out = np.empty(offs[-1], np.int64)
+    out = np.empty(offs[-1], nbr_s.dtype)
     for t in nb.prange(inv.shape[0]):
         s = offs_s[inv[t]]
         d = offs[t]
