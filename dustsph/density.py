@@ -13,7 +13,8 @@ import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
-from .neighbours import Tree, gather, group_coords, min_image, separation
+from .neighbours import (Tree, gather, group_candidates, group_coords, grouped, leaf_groups, min_image, select_pairs,
+                         separation, unsort_lists)
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 
@@ -236,7 +237,7 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
     return tree
 
 
-def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=None, vgrad=None):
+def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=None, vgrad=None, out=None):
     """rho_gas, rho_dust, number density and d(rho_own)/dh at ``targets`` from neighbour lists that contain
     every j with r_ij < 2 h_i (the symmetric lists do).
 
@@ -244,12 +245,14 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
     targets from their gas neighbours, with the particle's own h and grad-h factor (Price 2012, eqs. 103-104):
     div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a W_ab(h_a)
     / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For Balsara's switch.
+
+    ``out``: four arrays of length N to write the results into at the targets (the other entries are left
+    as they are); by default new arrays, zero at the other particles.
     """
     n = len(mass)
-    rho_g = np.zeros(n)
-    rho_d = np.zeros(n)
-    numden = np.zeros(n)
-    drho_dh = np.zeros(n)
+    if out is None:
+        out = tuple(np.zeros(n) for _ in range(4))
+    rho_g, rho_d, numden, drho_dh = out
     do = vel is not None
     if do:
         divv, curlv = vgrad
@@ -274,8 +277,6 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     the targets' h can change, so the other particles enter with their own support. ``tree`` must hold
     the current positions (its ``hmax`` is refitted here). Returns (offs, nbr) in the order of ``targets``.
     """
-    from .neighbours import group_candidates, grouped, leaf_groups, select_pairs, unsort_lists
-
     box = np.asarray(box, dtype=np.float64)
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     rsup = support(kk)
@@ -288,12 +289,13 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     hout = np.empty(len(st))
     status = np.zeros(len(st), np.int8)
     _solve_h_groups(st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status)
-    if np.any(status == 2):
+    worst = int(status.max()) if len(status) else 0
+    if worst == 2:
         bad = st[status == 2]
         raise HConvergenceError(f"smoothing length did not converge for {len(bad)} particle(s) "
                                 f"(first index {bad[0]})", bad)
     h[st] = hout
-    grow = st[status == 1]
+    grow = st[status == 1] if worst == 1 else st[:0]
     if len(grow):  # h grew beyond the search radius: solve these with wider searches
         solve_h(pos, h, box, grow, hfact, tol, maxit, tree=tree, kk=kk)
         tree.refit(h)

@@ -94,8 +94,23 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
         vsig_max[i] = vmax
 
 
-def balsara(divv, curlv, cs, h):
-    """Balsara's (1995) switch f = |div v| / (|div v| + |curl v| + 1e-4 c / h) (div v and |curl v| from
-    :func:`dustsph.density.compute_densities`)."""
-    d = np.abs(divv)
+@nb.njit(cache=True, inline="always")
+def balsara_value(divv, curlv, cs, h):
+    """Balsara's (1995) switch f = |div v| / (|div v| + |curl v| + 1e-4 c / h) of one particle (div v and
+    |curl v| from :func:`dustsph.density.compute_densities`)."""
+    d = abs(divv)
     return d / (d + curlv + 1e-4 * cs / h)
+
+
+@nb.njit(cache=True)
+def _balsara_all(divv, curlv, cs, h, out):
+    for i in range(out.shape[0]):
+        out[i] = balsara_value(divv[i], curlv[i], cs[i], h[i])
+
+
+def balsara(divv, curlv, cs, h):
+    """:func:`balsara_value` of arrays of equal length."""
+    arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (divv, curlv, cs, h)]
+    out = np.empty(len(arrays[0]))
+    _balsara_all(*arrays, out)
+    return out

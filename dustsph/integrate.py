@@ -25,8 +25,8 @@ from .config import PHYSICS_PARAMS, check_physics, default_physics
 from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h
 from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled_block,
                    implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
-from .eos import eos_code, sound_speed
-from .forces import balsara, hydro_accel
+from .eos import eos_code, sound_speed_at
+from .forces import balsara_value, hydro_accel
 from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .io import Snapshot, list_snapshots, read_snapshot, snapshot_name, write_snapshot
 from .kernel import drag_kernel_code, kernel_code, support
@@ -77,6 +77,103 @@ def wake_bins(targets, offs, nbr, bins, n):
             if bi > need[j]:
                 need[j] = bi
     return need
+
+
+@nb.njit(cache=True)
+def _active_rows(tick1, T):
+    """The rows whose step ends at tick T (np.nonzero(tick1 == T)[0] in one pass and one allocation)."""
+    out = np.empty(tick1.shape[0], np.int64)
+    n = 0
+    for i in range(tick1.shape[0]):
+        if tick1[i] == T:
+            out[n] = i
+            n += 1
+    return out[:n].copy()
+
+
+@nb.njit(cache=True)
+def _bins_of(dt, DT, prev, T, top, max_bin):
+    """Bins b = ceil(log2(DT / dt)) >= 0 of the step limits dt, at least prev - 1 (a step grows by at most a
+    factor 2; prev = -1: no bound), raised until the tick T is aligned with the step top >> b. Returns
+    (b, t): t >= 0 is the first entry that needs a bin above max_bin (b is then not complete)."""
+    b = np.empty(dt.shape[0], np.int64)
+    for t in range(dt.shape[0]):
+        x = math.log2(DT / dt[t]) - 1e-12  # -inf for dt = inf: bin 0
+        if x > max_bin:
+            return b, t
+        k = max(int(math.ceil(x)) if x > 0.0 else 0, prev[t] - 1)
+        while T % (top >> k) != 0:
+            k += 1
+        b[t] = k
+    return b, -1
+
+
+@nb.njit(cache=True, inline="always")
+def _row_finite(a, i):
+    for k in range(a.shape[1]):
+        if not np.isfinite(a[i, k]):
+            return False
+    return True
+
+
+@nb.njit(cache=True, parallel=True)
+def _count_nonfinite_state(rows, pos, vel, h, rho, acc, state_only):
+    """How many of ``rows`` have a non-finite position, velocity or (unless state_only) h, density or
+    acceleration: one parallel pass over the five arrays."""
+    n = 0
+    for t in nb.prange(rows.shape[0]):
+        i = rows[t]
+        ok = _row_finite(pos, i) and _row_finite(vel, i)
+        if ok and not state_only:
+            ok = np.isfinite(h[i]) and np.isfinite(rho[i]) and _row_finite(acc, i)
+        if not ok:
+            n += 1
+    return n
+
+
+@nb.njit(cache=True)
+def _any_nonfinite_state(rows, pos, vel, h, rho, acc, state_only):
+    """:func:`_count_nonfinite_state` > 0, serially (few rows: no thread wake-up), stopping at the first."""
+    for t in range(rows.shape[0]):
+        i = rows[t]
+        ok = _row_finite(pos, i) and _row_finite(vel, i)
+        if ok and not state_only:
+            ok = np.isfinite(h[i]) and np.isfinite(rho[i]) and _row_finite(acc, i)
+        if not ok:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _uncarried_slots(rows, carrier_row):
+    """The slots t of ``rows`` whose particle is not carried by a gas particle (carrier_row < 0)."""
+    out = np.empty(rows.shape[0], np.int64)
+    n = 0
+    for t in range(rows.shape[0]):
+        if carrier_row[rows[t]] < 0:
+            out[n] = t
+            n += 1
+    return out[:n]
+
+
+@nb.njit(cache=True, parallel=True)
+def _closing_state(active, tick0, tick1, dtick, vel, acc, tau, vT):
+    """Per active particle at the end of its step: the closing half kick tau = (tick1 - tick0) dtick / 2
+    and its velocity after the hydro part of that kick, vT = v + tau a (the drag partners' view)."""
+    for t in nb.prange(active.shape[0]):
+        i = active[t]
+        tau[t] = 0.5 * (tick1[i] - tick0[i]) * dtick
+        for k in range(3):
+            vT[i, k] = vel[i, k] + tau[t] * acc[i, k]
+
+
+@nb.njit(cache=True, parallel=True)
+def _copy_rows(rows, src, dst):
+    """dst[rows] = src[rows] for (n, 3) arrays."""
+    for t in nb.prange(rows.shape[0]):
+        i = rows[t]
+        for k in range(3):
+            dst[i, k] = src[i, k]
 
 
 @nb.njit(cache=True, parallel=True)
@@ -158,6 +255,28 @@ def _predict(vel, acc, tick0, tick1, T, dtick, out):
         f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
         for k in range(3):
             out[i, k] = vel[i, k] + acc[i, k] * f
+
+
+@nb.njit(cache=True, parallel=True)
+def _target_state(targets, species, h, pos, rho_gas, rho_dust, drho_dh, divv, curlv, gradh, switch, eos_kind,
+                  cs0, q, r0, rho_int, rho, omega, cs, pres, theta, fsw):
+    """After the densities, per target in one pass (the numpy version was a dozen serial passes): its own
+    species' density, the grad-h factor Omega = 1 + h / (3 rho) d rho / dh (1 without grad-h terms), c_s,
+    the gas pressure (0 for dust), the void fraction theta (gas: 1 - rho_dust / rho_int; dust: 1) and, with
+    Balsara's switch, f = |div v| / (|div v| + |curl v| + 1e-4 c_s / h)."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        gas = species[i] == 0
+        rg = rho_gas[i]
+        r = rg if gas else rho_dust[i]
+        rho[i] = r
+        omega[i] = 1.0 + h[i] / (3.0 * r) * drho_dh[i] if gradh else 1.0
+        c = sound_speed_at(pos[i, 0], pos[i, 1], eos_kind, cs0, q, r0)
+        cs[i] = c
+        pres[i] = c * c * rg if gas else 0.0
+        theta[i] = 1.0 - rho_dust[i] / rho_int if gas else 1.0
+        if switch:
+            fsw[i] = balsara_value(divv[i], curlv[i], c, h[i])
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -244,6 +363,9 @@ class Simulation:
                        "kicks+bins": 0.0}
         self.updates = 0  # particle updates: particles receiving new densities and forces
         self.h_factor = None
+        self._scratch = None  # per-particle work arrays of evaluate
+        self._mix_of = None  # the species array that _two_species was computed for
+        self._rows_cache = self._moved_key = None  # see _all_rows, _moved
         extra = snap.extra or {}
         if "h_guess" in extra and len(extra["h_guess"]) == self.p.n:
             self.p.h[:] = extra["h_guess"]
@@ -323,32 +445,19 @@ class Simulation:
                 raise SimulationError(f"t={self.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
                                       f"{self.box.tolist()}: use a larger box (more particles across) or a smaller hfact")
         switch = ph["av_switch"] == "balsara" and ph["av_beta"] > 0
-        vgrad = (np.zeros(n), np.zeros(n)) if switch else None
-        rho_g, rho_d, numden, drho_dh = compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets,
-                                                          self.offs, self.nbr, self.kk,
-                                                          vel=vpred if switch else None, vgrad=vgrad)
-        gas = p.species == GAS
-        self.rho_gas_at[targets] = rho_g[targets]
-        self.rho_dust_at[targets] = rho_d[targets]
-        p.rho[targets] = np.where(gas[targets], rho_g[targets], rho_d[targets])
-        if full or not ph["gradh"]:
-            self.omega_h = 1.0 + p.h / (3.0 * p.rho) * drho_dh if ph["gradh"] else np.ones(n)
-        else:  # grad-h factors of the inactive neighbours: from their last update
-            self.omega_h[targets] = 1.0 + p.h[targets] / (3.0 * p.rho[targets]) * drho_dh[targets]
+        if full or self._scratch is None or len(self._scratch) != n:
+            self._scratch = np.empty((4, n))  # drho/dh, number density, div v, |curl v| at the targets
+        drho_dh, numden, divv, curlv = self._scratch
+        compute_densities(p.pos, p.h, p.mass, p.species, self.box, targets, self.offs, self.nbr, self.kk,
+                          vel=vpred if switch else None, vgrad=(divv, curlv) if switch else None,
+                          out=(self.rho_gas_at, self.rho_dust_at, numden, drho_dh))
+        if full:  # every particle is a target: fresh arrays (the inactive ones keep theirs otherwise)
+            self.omega_h, self.cs, self.pres, self.theta = (np.empty(n) for _ in range(4))
+        _target_state(targets, p.species, p.h, p.pos, self.rho_gas_at, self.rho_dust_at, drho_dh, divv, curlv,
+                      bool(ph["gradh"]), switch, eos_code(ph["eos"]), float(ph["cs0"]), float(ph["q"]),
+                      float(ph["R0"]), self.rho_int, p.rho, self.omega_h, self.cs, self.pres, self.theta, self.fsw)
         omega = self.omega_h
-        if full:
-            self.cs = sound_speed(p.pos, ph)
-            self.pres = np.where(gas, self.cs * self.cs * self.rho_gas_at, 0.0)
-            self.theta = np.where(gas, 1.0 - self.rho_dust_at / self.rho_int, 1.0)
-        else:  # the inactive particles keep the c_s, pressure and void fraction of their last update
-            ct = sound_speed(p.pos[targets], ph)
-            gt = gas[targets]
-            self.cs[targets] = ct
-            self.pres[targets] = np.where(gt, ct * ct * self.rho_gas_at[targets], 0.0)
-            self.theta[targets] = np.where(gt, 1.0 - self.rho_dust_at[targets] / self.rho_int, 1.0)
         cs, pres, theta = self.cs, self.pres, self.theta
-        if switch:  # Balsara's switch of the beta term at the targets (the others keep theirs)
-            self.fsw[targets] = balsara(vgrad[0][targets], vgrad[1][targets], cs[targets], p.h[targets])
         t3 = _time.perf_counter()
         hydro_accel(targets, self.offs, self.nbr, p.pos, vpred, p.mass, p.h, p.species, self.box, p.rho,
                     pres, cs, theta, 1.0 / self.rho_int, ph["zeta"], ph["av_beta"], bool(ph["av_all_pairs"]),
@@ -356,10 +465,13 @@ class Simulation:
         if ph["omega_z"] > 0:
             self.acc[targets, 2] -= ph["omega_z"] ** 2 * p.pos[targets, 2]
         t4 = _time.perf_counter()
-        self.has_drag = bool(np.any(~gas)) and bool(np.any(gas))
+        if self._mix_of is not p.species:  # the species change only where the arrays do
+            self._mix_of = p.species
+            self._two_species = bool(np.any(p.species != GAS)) and bool(np.any(p.species == GAS))
+        self.has_drag = self._two_species
         self.coef = None
         if self.has_drag:
-            self.coef = np.zeros(len(self.nbr))
+            self.coef = np.empty(len(self.nbr))  # pair_coefficients writes every entry
             regimes = np.zeros((len(targets), len(REGIME_NAMES)), np.int64)
             norm = np.full(1, -1.0)
             if ph["drag_normalise"]:
@@ -408,11 +520,18 @@ class Simulation:
         return np.ascontiguousarray(vpred[perm])
 
     def _check_finite(self, where: str, targets=None, state_only: bool = False) -> None:
+        """Stop the run, naming the first particle (of ``targets``, default all) with a non-finite position,
+        velocity or (unless ``state_only``) h, density or acceleration. One compiled pass over all five
+        arrays (parallel for many rows); the per-array search runs only to name a particle."""
         p = self.p
+        rows = self._all_rows() if targets is None else np.asarray(targets, dtype=np.int64)
+        acc = self.acc if getattr(self, "acc", None) is not None and len(self.acc) == p.n else p.vel
+        check = _count_nonfinite_state if len(rows) >= PARALLEL_MIN_ROWS else _any_nonfinite_state
+        if not check(rows, p.pos, p.vel, p.h, p.rho, acc, state_only):
+            return
         arrays = (("position", p.pos), ("velocity", p.vel))
         if not state_only:
             arrays += (("smoothing_length", p.h), ("density", p.rho), ("acceleration", self.acc))
-        rows = np.arange(p.n, dtype=np.int64) if targets is None else np.asarray(targets, dtype=np.int64)
         for name, arr in arrays:
             i = _first_nonfinite(arr.reshape(len(arr), -1), rows)
             if i >= 0:
@@ -475,9 +594,7 @@ class Simulation:
             p.vel += tau * self.acc
             return
         t0 = _time.perf_counter()
-        targets = np.arange(p.n, dtype=np.int64)
-        if self.attach_on and len(self._attached()):  # carried grains take their carrier's velocity below
-            targets = targets[self.carrier_row < 0]
+        targets = self._moved(self._all_rows())  # carried grains take their carrier's velocity below
         nsub = int(ph["drag_substeps"])
         if nsub <= 0:
             nsub = int(min(ph["drag_max_substeps"],
@@ -507,10 +624,8 @@ class Simulation:
         p = self.p
         ph = self.phys
         t0 = _time.perf_counter()
-        targets = self._alive if self._alive is not None else np.arange(p.n, dtype=np.int64)
-        moved = targets
-        if self.attach_on and len(self._attached()):
-            moved = targets[self.carrier_row[targets] < 0]
+        targets = self._alive if self._alive is not None else self._all_rows()
+        moved = self._moved(targets)
         if ph["gravity"] and ph["gravity_integrator"] == "kepler":
             drift_kepler(moved, p.pos, p.vel, float(ph["M_star"]), dt)
             self.stats["grav_substeps_max"] = 1
@@ -604,16 +719,17 @@ class Simulation:
             self.advance_global(dt)
 
     # ------------------------------------------------------------------ block steps
-    def _bins(self, dt: np.ndarray, DT: float) -> np.ndarray:
-        """Smallest bin b with DT / 2^b <= dt."""
-        with np.errstate(divide="ignore"):
-            b = np.ceil(np.log2(DT / dt) - 1e-12)
-        b = np.maximum(b, 0)
-        if b.size and b.max() > MAX_BIN:
-            i = int(np.argmax(b))
-            raise SimulationError(f"t={self.time:.6g}: particle needs a step {dt[i]:.3g} below DT / 2^{MAX_BIN} "
+    def _bins(self, dt: np.ndarray, DT: float, prev: np.ndarray | None = None, T: int = 0) -> np.ndarray:
+        """Smallest bin b with DT / 2^b <= dt; with ``prev`` (the particles' bins so far) at least prev - 1,
+        and raised until the tick T is aligned with the step (a larger step must start on a tick aligned
+        with it)."""
+        dt = np.ascontiguousarray(dt, dtype=np.float64)
+        prev = np.full(len(dt), -1, np.int64) if prev is None else np.ascontiguousarray(prev, dtype=np.int64)
+        b, bad = _bins_of(dt, float(DT), prev, int(T), 1 << MAX_BIN, MAX_BIN)
+        if bad >= 0:
+            raise SimulationError(f"t={self.time:.6g}: particle needs a step {dt[bad]:.3g} below DT / 2^{MAX_BIN} "
                                   f"(DT = {DT:.3g}); set dt_max to shorten the cycle")
-        return b.astype(np.int64)
+        return b
 
     def _kick_block(self, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closing: bool) -> None:
         """Half kicks of the active ``targets`` (rows of the current lists) by tau[t] each. ``vT``: every
@@ -625,9 +741,10 @@ class Simulation:
         if not self.has_drag or ph["drag_scheme"] == "explicit":
             p.vel[targets] += tau[:, None] * self.acc[targets]
         elif not ph["backreaction"]:
-            rows = np.arange(len(targets), dtype=np.int64)
             if self.attach_on and len(self._attached()):  # carried grains take their carrier's velocity below
-                rows = rows[self.carrier_row[targets] < 0]
+                rows = _uncarried_slots(targets, self.carrier_row)
+            else:
+                rows = np.arange(len(targets), dtype=np.int64)
             free, tau_f = targets[rows], tau[rows]
             nsub = self._drag_substeps(free, tau_f)
             # in place: each target reads its own velocity before writing it, its partners' from vT
@@ -731,7 +848,7 @@ class Simulation:
                 self.evaluate(vpred)  # full evaluation (rebuilds the tree, restores the spatial order)
                 active = np.arange(self.p.n, dtype=np.int64)
             else:
-                active = np.nonzero(self.tick1 == T)[0]
+                active = _active_rows(self.tick1, T)
                 if rebuild:
                     tree = Tree(self.p.pos, self.p.h, self.box)
                     since_build = 0
@@ -741,13 +858,13 @@ class Simulation:
                 since_build += len(active)
             tk0 = _time.perf_counter()
             p = self.p
-            tau_c = 0.5 * (self.tick1[active] - self.tick0[active]) * dtick
             dt_act = self.particle_timesteps(active)  # the kicks below change none of its inputs
             self._update_attachment(active, dt_act)
             # predicted velocities at T: unchanged for the inactive particles since vpred (a full evaluation
             # re-sorts the particles: predict again), the new accelerations for the active ones
             vT = self._predicted(T, dtick) if T == top else vpred
-            vT[active] = p.vel[active] + tau_c[:, None] * self.acc[active]
+            tau_c = np.empty(len(active))
+            _closing_state(active, self.tick0, self.tick1, dtick, p.vel, self.acc, tau_c, vT)
             self._kick_block(active, tau_c, vT, closing=True)
             if ph["damping"] > 0:
                 f = np.exp(-ph["damping"] * 2.0 * tau_c)
@@ -759,20 +876,13 @@ class Simulation:
                 self.timers["kicks+bins"] += _time.perf_counter() - tk0
                 break
             # new bins of the active particles
-            b = self._bins(dt_act, DT)
-            b = np.maximum(b, self.bins[active] - 1)  # grow the step by at most a factor 2 at a time
-            step = top >> b
-            mis = (T % step) != 0
-            while np.any(mis):  # a larger step must start on a tick aligned with it
-                b[mis] += 1
-                step = top >> b
-                mis = (T % step) != 0
+            b = self._bins(dt_act, DT, self.bins[active], T)  # a step grows by at most a factor 2 at a time
             b = self._limit(active, self.bins, b)
             self.bins[active] = b
             self.tick0[active] = T
             self.tick1[active] = T + (top >> b)
             self._wake(active, T, top, dtick)
-            vT[active] = p.vel[active]
+            _copy_rows(active, p.vel, vT)
             self._kick_block(active, 0.5 * (self.tick1[active] - T) * dtick, vT, closing=False)
             self.timers["kicks+bins"] += _time.perf_counter() - tk0
 
@@ -869,6 +979,24 @@ class Simulation:
         """Id of each particle's carrier (-1: none)."""
         cr = self.carrier_row
         return np.where(cr >= 0, self.p.ids[np.maximum(cr, 0)], -1)
+
+    def _all_rows(self) -> np.ndarray:
+        """np.arange(n), cached: callers must not write into it (not flagged read-only, which would make
+        numba compile every kernel it reaches once more)."""
+        if self._rows_cache is None or len(self._rows_cache) != self.p.n:
+            self._rows_cache = np.arange(self.p.n, dtype=np.int64)
+        return self._rows_cache
+
+    def _moved(self, rows: np.ndarray) -> np.ndarray:
+        """The particles of ``rows`` not carried by a gas particle: those that drift and kick on their own
+        (cached while the attachments and ``rows`` stay the same object)."""
+        if not self.attach_on or not len(self._attached()):
+            return rows
+        key = (self._attached(), rows)
+        if self._moved_key is None or any(a is not b for a, b in zip(key, self._moved_key)):
+            self._moved_rows = rows[_uncarried_slots(rows, self.carrier_row)]
+            self._moved_key = key
+        return self._moved_rows
 
     def _attached(self) -> np.ndarray:
         """Rows of the attached grains (cached until an attachment changes or the arrays do)."""

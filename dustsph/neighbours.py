@@ -293,7 +293,7 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
 def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
                       cap):
     """See :func:`group_candidates`. One walk per group into a slot of ``cap`` entries; the few groups
-    with more candidates walk again straight into the final array. Returns (coffs, cand)."""
+    with more candidates walk again straight into the final array. Returns (coffs, cand, largest count)."""
     ng = gstart.shape[0] - 1
     glo = np.empty((ng, 3))
     ghi = np.empty((ng, 3))
@@ -313,6 +313,7 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
         ccount[g + 1] = _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo,
                                     hi, hmax, h, buf[g * cap:(g + 1) * cap], cap)
     coffs = np.cumsum(ccount)
+    cmax = ccount.max() if ng else 0
     cand = np.empty(coffs[-1], IDX)
     for g in nb.prange(ng):
         s = coffs[g]
@@ -323,7 +324,7 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
         else:
             _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
                         cand[s:s + n], n)
-    return coffs, cand
+    return coffs, cand, cmax
 
 
 _CAP: dict[bool, int] = {}  # slot size per kind of call (groups of one or leaf groups): last largest count + 15 %
@@ -341,10 +342,10 @@ def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, l
     ng = len(gstart) - 1
     single = ng == len(targets)
     cap = min(_CAP.get(single, 64 if single else 512), max(16, _SLOTS_MAX // max(ng, 1)))
-    coffs, cand = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right,
-                                    lo, hi, hmax, h, cap)
+    coffs, cand, cmax = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left,
+                                          right, lo, hi, hmax, h, cap)
     if ng:
-        _CAP[single] = max(16, int(1.15 * np.diff(coffs).max()) + 1)
+        _CAP[single] = max(16, int(1.15 * cmax) + 1)
     return coffs, cand
 
 
@@ -419,32 +420,62 @@ def _leaf_rank(idx, start, end, left, n):
     return rank, leaf
 
 
+@nb.njit(cache=True)
+def _leaf_groups(rank, leaf_of, targets, n):
+    """See :func:`leaf_groups`: many targets are placed at their slots (O(N)), few sorted by them."""
+    nt = targets.shape[0]
+    if nt > n // 32:
+        slot = np.full(n, -1, np.int64)
+        for t in range(nt):
+            slot[rank[targets[t]]] = t
+        order = np.empty(nt, np.int64)
+        m = 0
+        for k in range(n):
+            if slot[k] >= 0:
+                order[m] = slot[k]
+                m += 1
+    else:
+        r = np.empty(nt, np.int64)
+        for t in range(nt):
+            r[t] = rank[targets[t]]
+        order = np.argsort(r)  # the slots are distinct: any sort gives this order
+    st = np.empty(nt, np.int64)
+    gstart = np.empty(nt + 1, np.int64)
+    ng = 0
+    for t in range(nt):
+        st[t] = targets[order[t]]
+        if t == 0 or leaf_of[st[t]] != leaf_of[st[t - 1]]:
+            gstart[ng] = t
+            ng += 1
+    gstart[ng] = nt
+    return order, st, gstart[:ng + 1].copy()
+
+
 def leaf_groups(tree: Tree, targets: np.ndarray):
     """Sort ``targets`` by their slot in the tree and split them into groups, one per leaf. Returns
     (order, sorted targets, group starts): sorted = targets[order]."""
     if tree.rank is None:
         tree.rank, tree.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(tree.pos))
-    rank = tree.rank[targets]
-    n = len(tree.pos)
-    if len(targets) > n // 32:  # many targets: place each at its slot (O(N)) instead of sorting
-        slot = np.full(n, -1, np.int64)
-        slot[rank] = np.arange(len(targets))
-        order = slot[slot >= 0]
-    else:
-        order = np.argsort(rank, kind="stable")
-    st = np.ascontiguousarray(targets[order])
-    gid = tree.leaf_of[st]
-    brk = np.nonzero(np.diff(gid))[0] + 1
-    gstart = np.concatenate(([0], brk, [len(st)])).astype(np.int64)
-    return order, st, gstart
+    return _leaf_groups(tree.rank, tree.leaf_of, np.ascontiguousarray(targets, dtype=np.int64), len(tree.pos))
+
+
+@nb.njit(cache=True)
+def _unsorted_offsets(order, offs_s):
+    """inv (the slot of each target in the sorted order) and the CSR offsets of the lists in target order."""
+    nt = order.shape[0]
+    inv = np.empty(nt, np.int64)
+    for t in range(nt):
+        inv[order[t]] = t
+    offs = np.empty(nt + 1, np.int64)
+    offs[0] = 0
+    for t in range(nt):
+        offs[t + 1] = offs[t] + offs_s[inv[t] + 1] - offs_s[inv[t]]
+    return inv, offs
 
 
 def unsort_lists(order: np.ndarray, offs_s: np.ndarray, nbr_s: np.ndarray):
     """CSR lists computed for targets[order] back in the order of ``targets``."""
-    inv = np.empty_like(order)
-    inv[order] = np.arange(len(order))
-    offs = np.zeros(len(order) + 1, np.int64)
-    offs[1:] = np.cumsum(np.diff(offs_s)[inv])
+    inv, offs = _unsorted_offsets(order, offs_s)
     return offs, _reorder(offs_s, nbr_s, offs, inv)
 
 
