@@ -66,17 +66,37 @@ def limit_bins(targets, offs, nbr, bins, b, maxit=64):
     return b
 
 
-@nb.njit(cache=True)
+WAKE_PARTS = 4  # fixed parts of a large active set in wake_bins (any number gives the same result)
+
+
+@nb.njit(cache=True, parallel=True)
 def wake_bins(targets, offs, nbr, bins, n):
-    """Smallest bin each particle may have next to the (new) bins of the active targets: max(b_i) - 1."""
-    need = np.full(n, -1, np.int64)
-    for t in range(targets.shape[0]):
-        bi = bins[targets[t]] - 1
-        for k in range(offs[t], offs[t + 1]):
-            j = nbr[k]
-            if bi > need[j]:
-                need[j] = bi
-    return need
+    """The particles j that must wake, and their bins: Saitoh & Makino require bin_j >= max_i(b_i) - 1 over
+    the active neighbours i (with their new bins b_i). Returns (rows j with need_j > bins[j], need_j).
+    A large active set is split into WAKE_PARTS fixed parts, each scattering its maxima into its own int8
+    array in parallel; the merge takes the maximum, so the result does not depend on the thread count."""
+    nt = targets.shape[0]
+    npart = WAKE_PARTS if nt >= 2000 else 1
+    part = np.full((npart, n), -1, np.int8)  # bins <= MAX_BIN = 30
+    for c in nb.prange(npart):
+        for t in range(c * nt // npart, (c + 1) * nt // npart):
+            bi = bins[targets[t]] - 1
+            for k in range(offs[t], offs[t + 1]):
+                j = nbr[k]
+                if bi > part[c, j]:
+                    part[c, j] = bi
+    rows = np.empty(n, np.int64)
+    need = np.empty(n, np.int64)
+    m = 0
+    for j in range(n):
+        b = part[0, j]
+        for c in range(1, npart):
+            b = max(b, part[c, j])
+        if b > bins[j]:
+            rows[m] = j
+            need[m] = b
+            m += 1
+    return rows[:m].copy(), need[:m].copy()
 
 
 @nb.njit(cache=True)
@@ -897,21 +917,21 @@ class Simulation:
         half kick (by half its old step) is corrected to half the new one (the implicit drag part is not
         redone: for t_s << dt it had already brought the grain to its terminal velocity; in general the
         closing kick's drag relaxes it again)."""
-        need = wake_bins(active, self.offs, self.nbr, self.bins, self.p.n)
-        j = np.nonzero(need > self.bins)[0]
+        j, need = wake_bins(active, self.offs, self.nbr, self.bins, self.p.n)
         if not len(j):
             return
-        step = top >> need[j]
+        step = top >> need
         tnew = (T // step + 1) * step
         cut = tnew < self.tick1[j]
         j = j[cut]
+        need = need[cut]
         tnew = tnew[cut]
         if not len(j):
             return
         delta = 0.5 * (tnew - self.tick1[j]) * dtick
         self.p.vel[j] += delta[:, None] * self.acc[j]
         self.tick1[j] = tnew
-        self.bins[j] = need[j]
+        self.bins[j] = need
         self.stats["woken"] = self.stats.get("woken", 0) + len(j)
 
     def advance_global(self, dt: float) -> None:

@@ -239,3 +239,31 @@ def test_group_walk_slots_bounded_with_one_huge_group(monkeypatch):
     finally:
         neighbours._CAP.clear()
         neighbours._CAP.update(saved)
+
+
+@pytest.mark.parametrize("n_targets", [40, 2500])  # sorted by their slots / placed at their slots (> N / 32)
+def test_leaf_groups_and_unsorting_against_numpy(n_targets):
+    """The compiled leaf grouping against argsort by slot and splits where the leaf changes, and the list
+    unsorting against per-target slices."""
+    from dustsph.neighbours import leaf_groups, unsort_lists
+
+    rng = np.random.default_rng(4)
+    n = 3000
+    pos, h = _disc_points(n, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    targets = rng.choice(n, n_targets, replace=False)
+    order, st, gstart = leaf_groups(tree, targets)
+    ref = np.argsort(tree.rank[targets])
+    assert np.array_equal(order, ref) and np.array_equal(st, targets[ref])
+    leaf = tree.leaf_of[st]
+    assert gstart[0] == 0 and gstart[-1] == n_targets and np.all(np.diff(gstart) > 0)
+    for g in range(len(gstart) - 1):  # one leaf per group, a new leaf at every group start
+        assert np.all(leaf[gstart[g]:gstart[g + 1]] == leaf[gstart[g]])
+        assert g == 0 or leaf[gstart[g]] != leaf[gstart[g] - 1]
+    counts = rng.integers(0, 9, n_targets)  # lists of the sorted targets
+    offs_s = np.concatenate(([0], np.cumsum(counts)))
+    nbr_s = rng.integers(0, n, offs_s[-1]).astype(np.int32)
+    offs, nbr = unsort_lists(order, offs_s, nbr_s)
+    inv = np.argsort(order)
+    for t in range(n_targets):
+        assert np.array_equal(nbr[offs[t]:offs[t + 1]], nbr_s[offs_s[inv[t]]:offs_s[inv[t] + 1]])

@@ -57,3 +57,65 @@ def test_nan_step_limit_names_the_particle():
     sim.vsig[7] = np.nan  # a NaN signal speed, say; the finite checks do not look at it
     with pytest.raises(SimulationError, match=rf"step limit nan of particle id {int(sim.p.ids[7])}"):
         sim.particle_timesteps()
+
+
+@pytest.mark.parametrize("n_active", [300, 4000])  # serial, and in parts scattered in parallel
+def test_wake_bins_against_brute_force(n_active):
+    """Saitoh & Makino's wake-up: every j with max over its active neighbours i of (b_i - 1) above its bin."""
+    from dustsph.integrate import wake_bins
+
+    rng = np.random.default_rng(2)
+    n = 6000
+    bins = rng.integers(0, 12, n)
+    active = np.sort(rng.choice(n, n_active, replace=False))
+    counts = rng.integers(1, 40, n_active)
+    offs = np.concatenate(([0], np.cumsum(counts)))
+    nbr = rng.integers(0, n, offs[-1]).astype(np.int32)
+    need = np.full(n, -1)
+    for t, i in enumerate(active):
+        np.maximum.at(need, nbr[offs[t]:offs[t + 1]], bins[i] - 1)
+    rows, got = wake_bins(active, offs, nbr, bins, n)
+    ref = np.nonzero(need > bins)[0]
+    assert len(ref) > 10
+    assert np.array_equal(rows, ref) and np.array_equal(got, need[ref])
+
+
+def test_bins_grow_by_one_align_and_refuse_tiny_steps():
+    """New bins: the smallest b with DT / 2^b <= dt, at least the old bin - 1 (a step grows by at most a
+    factor 2), raised until the current tick is aligned with the step; a step below DT / 2^MAX_BIN stops
+    the run naming it."""
+    from dustsph.integrate import MAX_BIN
+
+    gas = setups.make("disc", ["N_gas=300", "R_in_au=5", "seed=3"])
+    sim = Simulation(gas, {"time_stepping": "block"})
+    DT, top = 8.0, 1 << MAX_BIN
+    dt = np.array([8.0, 4.0, 3.9, 1.0, 0.1, np.inf, 8.0, 0.5])
+    prev = np.array([0, 1, 2, 5, 0, 0, 4, 0])
+    T = 3 * (top >> 3)  # aligned with bins >= 3 only
+    with np.errstate(divide="ignore"):
+        ref = np.maximum(np.ceil(np.log2(DT / dt) - 1e-12), 0).astype(int)
+    ref = np.maximum(ref, prev - 1)
+    while np.any(T % (top >> ref)):
+        ref[T % (top >> ref) != 0] += 1
+    got = sim._bins(dt, DT, prev, T)
+    assert np.array_equal(got, ref) and np.array_equal(got, [3, 3, 3, 4, 7, 3, 3, 4])
+    assert np.array_equal(sim._bins(dt[:6], DT), [0, 1, 2, 3, 7, 0])
+    with pytest.raises(SimulationError, match=r"needs a step 1e-09 below DT / 2\^30"):
+        sim._bins(np.array([1.0, 1e-9]), DT)
+
+
+@pytest.mark.parametrize("n_x", [8, 18])  # 512 rows: serial check; 5832: parallel count first
+@pytest.mark.parametrize("name", ["position", "velocity", "smoothing_length", "density", "acceleration"])
+def test_finite_check_names_array_and_particle(n_x, name):
+    sim = Simulation(setups.make("box", [f"n_x={n_x}"]), {})
+    p = sim.p
+    arr = {"position": p.pos, "velocity": p.vel, "smoothing_length": p.h, "density": p.rho,
+           "acceleration": sim.acc}[name]
+    sim._check_finite("test")
+    i = p.n - 3
+    arr[i] = np.nan
+    with pytest.raises(SimulationError, match=rf"{name} of particle id {int(p.ids[i])} is not finite after test"):
+        sim._check_finite("test")
+    if name not in ("position", "velocity"):  # only the state is checked after a drift
+        sim._check_finite("test", state_only=True)
+    sim._check_finite("test", targets=np.arange(p.n - 3))  # not among the targets
