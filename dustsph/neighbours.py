@@ -124,58 +124,108 @@ def _build(pos, leaf):
         lo[:nnode].copy(), hi[:nnode].copy()
 
 
-@nb.njit(cache=True, parallel=True)
-def _node_hmax(idx, start, end, left, right, h):
-    """Largest h in every node: the leaves in parallel, then the internal nodes bottom-up."""
+@nb.njit(cache=True)
+def _subtrees(start, end, left, right, n_max):
+    """A frontier of disjoint subtrees covering the tree, for the parallel refit: the nodes with at most
+    n_max particles whose parent has more (leaves above that size included). Node numbering is depth
+    first, so the descendants of a frontier node X are the contiguous range [left[X], span[X]). Returns
+    (frontier, span, top): top holds the nodes above the frontier, children after parents."""
     nn = start.shape[0]
-    hmax = np.zeros(nn)
-    for node in nb.prange(nn):
-        if left[node] < 0:
+    last = np.arange(nn)  # largest descendant index (children have larger indices than parents)
+    for node in range(nn - 1, -1, -1):
+        if left[node] >= 0:
+            last[node] = max(last[left[node]], last[right[node]])
+    frontier = np.empty(nn, np.int64)
+    span = np.empty(nn, np.int64)
+    top = np.empty(nn, np.int64)
+    nf = 0
+    nt = 0
+    stack = np.empty(256, np.int64)
+    stack[0] = 0
+    sp = 1
+    while sp > 0:
+        sp -= 1
+        node = stack[sp]
+        if left[node] < 0 or end[node] - start[node] <= n_max:
+            frontier[nf] = node
+            span[nf] = last[node] + 1
+            nf += 1
+        else:
+            top[nt] = node
+            nt += 1
+            stack[sp] = left[node]
+            stack[sp + 1] = right[node]
+            sp += 2
+    return frontier[:nf].copy(), span[:nf].copy(), np.sort(top[:nt])
+
+
+@nb.njit(cache=True, inline="always")
+def _refit_node(node, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs):
+    if left[node] < 0:
+        if boxes:
+            _bounds(idx, start[node], end[node], pos, lo, hi, node)
+        if hs:
             m = 0.0
             for t in range(start[node], end[node]):
                 if h[idx[t]] > m:
                     m = h[idx[t]]
             hmax[node] = m
-    for node in range(nn - 1, -1, -1):  # children have larger indices than parents
-        if left[node] >= 0:
-            hmax[node] = max(hmax[left[node]], hmax[right[node]])
-    return hmax
-
-
-@nb.njit(cache=True, parallel=True)
-def _node_boxes(idx, start, end, left, right, pos, lo, hi):
-    """Tight bounding boxes of the nodes for the current positions (same topology): the leaves in parallel,
-    then the internal nodes bottom-up (children have larger indices than parents)."""
-    nn = start.shape[0]
-    for node in nb.prange(nn):
-        if left[node] < 0:
-            _bounds(idx, start[node], end[node], pos, lo, hi, node)
-    for node in range(nn - 1, -1, -1):
-        if left[node] >= 0:
-            a = left[node]
-            b = right[node]
+    else:
+        a = left[node]
+        b = right[node]
+        if boxes:
             for k in range(3):
                 lo[node, k] = min(lo[a, k], lo[b, k])
                 hi[node, k] = max(hi[a, k], hi[b, k])
+        if hs:
+            hmax[node] = max(hmax[a], hmax[b])
+
+
+@nb.njit(cache=True, parallel=True)
+def _refit(idx, start, end, left, right, pos, h, lo, hi, hmax, frontier, span, top, boxes, hs):
+    """Largest h in every node (with ``hs``) and the tight bounding boxes (with ``boxes``) for the current positions (same
+    topology): every frontier subtree bottom-up in parallel (its descendants are a contiguous range of
+    nodes, its particles a contiguous range of idx), then the few nodes above the frontier. The values are
+    exact minima and maxima: the same however the work is split."""
+    for f in nb.prange(frontier.shape[0]):
+        x = frontier[f]
+        for node in range(span[f] - 1, x, -1):  # the descendants of x (none for a leaf), children first
+            _refit_node(node, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
+        _refit_node(x, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
+    for k in range(top.shape[0] - 1, -1, -1):
+        _refit_node(top[k], idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
 
 
 class Tree:
     """kd-tree over positions; ``refit(h)`` updates the per-node maximum h without rebuilding, and
     ``move()`` the node boxes after the positions changed in place (the queries stay exact; only the
-    tree's balance degrades as particles move, so rebuild it from time to time)."""
+    tree's balance degrades as particles move, so rebuild it from time to time). ``move()`` is lazy: the
+    boxes are refitted with the next ``refit`` (one pass for both) or before the next query."""
 
     def __init__(self, pos: np.ndarray, h: np.ndarray, box: np.ndarray | None = None):
         self.pos = np.ascontiguousarray(pos, dtype=np.float64)
         self.box = np.zeros(3) if box is None else np.asarray(box, dtype=np.float64)
         (self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi) = _build(self.pos, LEAF)
+        # subtrees of at most N / 64 particles: enough for the threads to share, few jumps in memory
+        self.frontier, self.span, self.top = _subtrees(self.start, self.end, self.left, self.right,
+                                                      max(len(self.pos) // 64, LEAF))
         self.rank = self.leaf_of = None
+        self.hmax = np.zeros(len(self.start))
+        self._moved = False
         self.refit(h)
 
+    def _update(self, h: np.ndarray | None, boxes: bool) -> None:
+        _refit(self.idx, self.start, self.end, self.left, self.right, self.pos, self.pos[:, 0] if h is None else h,
+               self.lo, self.hi, self.hmax, self.frontier, self.span, self.top, boxes, h is not None)
+
     def refit(self, h: np.ndarray) -> None:
-        self.hmax = _node_hmax(self.idx, self.start, self.end, self.left, self.right, h)
+        """Per-node largest h from ``h`` (and the boxes, if the particles moved since they were fitted)."""
+        self._update(h, self._moved)
+        self._moved = False
 
     def move(self) -> None:
-        _node_boxes(self.idx, self.start, self.end, self.left, self.right, self.pos, self.lo, self.hi)
+        """The positions changed in place (same particles): refit the boxes before the next query."""
+        self._moved = True
 
     def remove(self, keep: np.ndarray, pos: np.ndarray | None = None) -> None:
         """Drop the particles where ``keep`` is False without rebuilding: node ranges shrink by the removed
@@ -197,6 +247,9 @@ class Tree:
             self.hi[empty] = -np.inf
 
     def arrays(self):
+        if self._moved:  # boxes only (the per-node h stays that of the last refit)
+            self._update(None, True)
+            self._moved = False
         return (self.pos, self.box, self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi,
                 self.hmax)
 

@@ -267,3 +267,36 @@ def test_leaf_groups_and_unsorting_against_numpy(n_targets):
     inv = np.argsort(order)
     for t in range(n_targets):
         assert np.array_equal(nbr[offs[t]:offs[t + 1]], nbr_s[offs_s[inv[t]]:offs_s[inv[t] + 1]])
+
+
+def test_refit_gives_the_exact_node_boxes_and_h():
+    """The subtree-parallel refit (lazy after move) against the bounds and largest h of every node's
+    particles, computed directly; after a move, after a refit, and after a removal."""
+    rng = np.random.default_rng(11)
+    n = 5000
+    pos, h = _disc_points(n, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    assert len(tree.frontier) > 8 and len(tree.top) > 0
+
+    def check(hh):
+        p, _, idx, start, end, left, right, lo, hi, hmax = tree.arrays()
+        for node in range(len(start)):
+            sel = idx[start[node]:end[node]]
+            if len(sel):
+                assert np.array_equal(lo[node], p[sel].min(axis=0)) and np.array_equal(hi[node], p[sel].max(axis=0))
+                assert hmax[node] == hh[sel].max()
+
+    check(h)
+    pos += rng.normal(0, 0.05, pos.shape)
+    tree.move()
+    check(h)  # boxes refitted before the query, h kept
+    h2 = h * rng.uniform(0.5, 2.0, n)
+    pos += rng.normal(0, 0.05, pos.shape)
+    tree.move()
+    tree.refit(h2)  # both in one pass
+    check(h2)
+    keep = rng.random(n) > 0.3
+    tree.remove(keep)
+    tree.refit(h2)
+    tree.move()
+    check(h2)
