@@ -189,8 +189,9 @@ def _refit(idx, start, end, left, right, pos, h, lo, hi, hmax, frontier, span, t
     exact minima and maxima: the same however the work is split."""
     for f in nb.prange(frontier.shape[0]):
         x = frontier[f]
-        for node in range(span[f] - 1, x, -1):  # the descendants of x (none for a leaf), children first
-            _refit_node(node, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
+        if left[x] >= 0:  # the descendants of x, children first
+            for node in range(span[f] - 1, left[x] - 1, -1):
+                _refit_node(node, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
         _refit_node(x, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
     for k in range(top.shape[0] - 1, -1, -1):
         _refit_node(top[k], idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)

@@ -277,6 +277,15 @@ def test_refit_gives_the_exact_node_boxes_and_h():
     pos, h = _disc_points(n, rng)
     tree = Tree(pos, h, np.zeros(3))
     assert len(tree.frontier) > 8 and len(tree.top) > 0
+    # the frontier subtrees (each node x and its descendants left[x]..span-1) and the nodes above them
+    # cover every node exactly once: the parallel refit writes each node from one thread only
+    seen = np.zeros(len(tree.start), int)
+    for x, e in zip(tree.frontier, tree.span):
+        seen[x] += 1
+        if tree.left[x] >= 0:
+            seen[tree.left[x]:e] += 1
+    seen[tree.top] += 1
+    assert np.all(seen == 1)
 
     def check(hh):
         p, _, idx, start, end, left, right, lo, hi, hmax = tree.arrays()
