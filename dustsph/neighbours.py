@@ -14,7 +14,9 @@ candidates of the group's bounding box, and then tests each target against its g
 (tested). :func:`gather` and :func:`symmetric` are the same walk with groups of one. The tree is built
 serially, each walk is serial and groups run in parallel, so the lists and their order depend only on the
 positions and h, never on the number of threads. Block time steps keep the tree between substeps:
-:meth:`Tree.move` refits the node boxes to the moved particles, :meth:`Tree.remove` drops accreted ones.
+:meth:`Tree.move` marks the node boxes for a refit to the moved particles (done with the next refit of
+the per-node h, subtree by subtree in parallel), :meth:`Tree.remove` drops accreted ones. The lists hold
+int32 indices (half the memory traffic of every pair loop that reads them).
 The simulation keeps the particles in Morton order (:func:`spatial_order`), so that the neighbours of a
 particle sit close to it in memory.
 Periodic boxes: ``box[k] > 0`` makes axis k periodic with that period (minimum image; requires 2h < box/2).
