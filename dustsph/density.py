@@ -13,8 +13,8 @@ import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
-from .neighbours import (Tree, gather, group_candidates, group_coords, grouped, leaf_groups, min_image, select_pairs,
-                         separation, unsort_lists)
+from .neighbours import (Tree, gather, group_candidates, group_coords, grouped, leaf_groups, min_image,
+                         select_pairs, separation, unsort_lists)
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 

@@ -475,7 +475,8 @@ class Simulation:
             self.omega_h, self.cs, self.pres, self.theta = (np.empty(n) for _ in range(4))
         _target_state(targets, p.species, p.h, p.pos, self.rho_gas_at, self.rho_dust_at, drho_dh, divv, curlv,
                       bool(ph["gradh"]), switch, eos_code(ph["eos"]), float(ph["cs0"]), float(ph["q"]),
-                      float(ph["R0"]), self.rho_int, p.rho, self.omega_h, self.cs, self.pres, self.theta, self.fsw)
+                      float(ph["R0"]), self.rho_int, p.rho, self.omega_h, self.cs, self.pres, self.theta,
+                      self.fsw)
         omega = self.omega_h
         cs, pres, theta = self.cs, self.pres, self.theta
         t3 = _time.perf_counter()
@@ -747,8 +748,8 @@ class Simulation:
         prev = np.full(len(dt), -1, np.int64) if prev is None else np.ascontiguousarray(prev, dtype=np.int64)
         b, bad = _bins_of(dt, float(DT), prev, int(T), 1 << MAX_BIN, MAX_BIN)
         if bad >= 0:
-            raise SimulationError(f"t={self.time:.6g}: particle needs a step {dt[bad]:.3g} below DT / 2^{MAX_BIN} "
-                                  f"(DT = {DT:.3g}); set dt_max to shorten the cycle")
+            raise SimulationError(f"t={self.time:.6g}: particle needs a step {dt[bad]:.3g} below "
+                                  f"DT / 2^{MAX_BIN} (DT = {DT:.3g}); set dt_max to shorten the cycle")
         return b
 
     def _kick_block(self, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closing: bool) -> None:

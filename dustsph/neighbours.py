@@ -185,10 +185,10 @@ def _refit_node(node, idx, start, end, left, right, pos, h, lo, hi, hmax, boxes,
 
 @nb.njit(cache=True, parallel=True)
 def _refit(idx, start, end, left, right, pos, h, lo, hi, hmax, frontier, span, top, boxes, hs):
-    """Largest h in every node (with ``hs``) and the tight bounding boxes (with ``boxes``) for the current positions (same
-    topology): every frontier subtree bottom-up in parallel (its descendants are a contiguous range of
-    nodes, its particles a contiguous range of idx), then the few nodes above the frontier. The values are
-    exact minima and maxima: the same however the work is split."""
+    """Largest h in every node (with ``hs``) and the tight bounding boxes (with ``boxes``) for the current
+    positions (same topology): every frontier subtree bottom-up in parallel (its descendants are a
+    contiguous range of nodes, its particles a contiguous range of idx), then the few nodes above the
+    frontier. The values are exact minima and maxima: the same however the work is split."""
     for f in nb.prange(frontier.shape[0]):
         x = frontier[f]
         if left[x] >= 0:  # the descendants of x, children first
@@ -218,8 +218,9 @@ class Tree:
         self.refit(h)
 
     def _update(self, h: np.ndarray | None, boxes: bool) -> None:
-        _refit(self.idx, self.start, self.end, self.left, self.right, self.pos, self.pos[:, 0] if h is None else h,
-               self.lo, self.hi, self.hmax, self.frontier, self.span, self.top, boxes, h is not None)
+        hh = self.pos[:, 0] if h is None else h  # a placeholder where only the boxes are fitted
+        _refit(self.idx, self.start, self.end, self.left, self.right, self.pos, hh, self.lo, self.hi,
+               self.hmax, self.frontier, self.span, self.top, boxes, h is not None)
 
     def refit(self, h: np.ndarray) -> None:
         """Per-node largest h from ``h`` (and the boxes, if the particles moved since they were fitted)."""

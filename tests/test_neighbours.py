@@ -292,7 +292,8 @@ def test_refit_gives_the_exact_node_boxes_and_h():
         for node in range(len(start)):
             sel = idx[start[node]:end[node]]
             if len(sel):
-                assert np.array_equal(lo[node], p[sel].min(axis=0)) and np.array_equal(hi[node], p[sel].max(axis=0))
+                assert np.array_equal(lo[node], p[sel].min(axis=0))
+                assert np.array_equal(hi[node], p[sel].max(axis=0))
                 assert hmax[node] == hh[sel].max()
 
     check(h)

@@ -114,7 +114,8 @@ def test_finite_check_names_array_and_particle(n_x, name):
     sim._check_finite("test")
     i = p.n - 3
     arr[i] = np.nan
-    with pytest.raises(SimulationError, match=rf"{name} of particle id {int(p.ids[i])} is not finite after test"):
+    msg = rf"{name} of particle id {int(p.ids[i])} is not finite after test"
+    with pytest.raises(SimulationError, match=msg):
         sim._check_finite("test")
     if name not in ("position", "velocity"):  # only the state is checked after a drift
         sim._check_finite("test", state_only=True)
