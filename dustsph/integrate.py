@@ -385,7 +385,7 @@ class Simulation:
         self.h_factor = None
         self._scratch = None  # per-particle work arrays of evaluate
         self._mix_of = None  # the species array that _two_species was computed for
-        self._rows_cache = self._moved_key = None  # see _all_rows, _moved
+        self._rows_cache = self._free_key = None  # see _all_rows, _free_rows
         extra = snap.extra or {}
         if "h_guess" in extra and len(extra["h_guess"]) == self.p.n:
             self.p.h[:] = extra["h_guess"]
@@ -615,7 +615,7 @@ class Simulation:
             p.vel += tau * self.acc
             return
         t0 = _time.perf_counter()
-        targets = self._moved(self._all_rows())  # carried grains take their carrier's velocity below
+        targets = self._free_rows(self._all_rows())  # carried grains take their carrier's velocity below
         nsub = int(ph["drag_substeps"])
         if nsub <= 0:
             nsub = int(min(ph["drag_max_substeps"],
@@ -646,7 +646,7 @@ class Simulation:
         ph = self.phys
         t0 = _time.perf_counter()
         targets = self._alive if self._alive is not None else self._all_rows()
-        moved = self._moved(targets)
+        moved = self._free_rows(targets)
         if ph["gravity"] and ph["gravity_integrator"] == "kepler":
             drift_kepler(moved, p.pos, p.vel, float(ph["M_star"]), dt)
             self.stats["grav_substeps_max"] = 1
@@ -1008,16 +1008,16 @@ class Simulation:
             self._rows_cache = np.arange(self.p.n, dtype=np.int64)
         return self._rows_cache
 
-    def _moved(self, rows: np.ndarray) -> np.ndarray:
+    def _free_rows(self, rows: np.ndarray) -> np.ndarray:
         """The particles of ``rows`` not carried by a gas particle: those that drift and kick on their own
         (cached while the attachments and ``rows`` stay the same object)."""
         if not self.attach_on or not len(self._attached()):
             return rows
         key = (self._attached(), rows)
-        if self._moved_key is None or any(a is not b for a, b in zip(key, self._moved_key)):
-            self._moved_rows = rows[_uncarried_slots(rows, self.carrier_row)]
-            self._moved_key = key
-        return self._moved_rows
+        if self._free_key is None or any(a is not b for a, b in zip(key, self._free_key)):
+            self._free_cache = rows[_uncarried_slots(rows, self.carrier_row)]
+            self._free_key = key
+        return self._free_cache
 
     def _attached(self) -> np.ndarray:
         """Rows of the attached grains (cached until an attachment changes or the arrays do)."""

@@ -218,7 +218,7 @@ class Tree:
         self.refit(h)
 
     def _update(self, h: np.ndarray | None, boxes: bool) -> None:
-        hh = self.pos[:, 0] if h is None else h  # a placeholder where only the boxes are fitted
+        hh = np.empty(0) if h is None else h  # not read where only the boxes are fitted
         _refit(self.idx, self.start, self.end, self.left, self.right, self.pos, hh, self.lo, self.hi,
                self.hmax, self.frontier, self.span, self.top, boxes, h is not None)
 
