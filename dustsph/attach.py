@@ -27,6 +27,7 @@ import numba as nb
 import numpy as np
 
 from .neighbours import separation
+from .particles import DUST
 
 REATTACH_DELTA_H = 1.0  # a new carrier once |delta| > this x h of the grain (the nearest gas lies within ~h)
 
@@ -81,3 +82,56 @@ def offsets(grains, carriers, pos, box, delta):
             if L > 0.0:
                 dk -= L * np.floor(dk / L + 0.5)
             delta[d, k] = dk
+
+
+@nb.njit(cache=True, parallel=True)
+def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w, flag):
+    """The attachment decisions for the dust among ``targets`` (dt_limit[t]: target t's step limit), with
+    t_s = 3 / trace: a carried grain with t_s > 2 factor x its limit is dropped (carriers[d] = -1, flag 2);
+    flag 3 marks a grain that needs a (new) carrier: a free one with t_s < factor x its limit, a carried one
+    whose |delta| exceeds REATTACH_DELTA_H h; flag 1 any other grain, 0 gas. Every grain that keeps its
+    carrier gets its terminal drift w = t_s (a_d - a_c). Returns (dropped, to attach)."""
+    ndrop = 0
+    nnew = 0
+    for t in nb.prange(targets.shape[0]):
+        d = targets[t]
+        if species[d] != DUST:
+            flag[t] = 0
+            continue
+        tr = trace[d]
+        ts = 3.0 / tr if tr > 0 else np.inf
+        lim = factor * dt_limit[t]
+        f = 1
+        c = carriers[d]
+        if c >= 0 and ts > 2.0 * lim:
+            carriers[d] = -1
+            c = -1
+            f = 2
+            ndrop += 1
+        if c >= 0:
+            dmag = np.sqrt(delta[d, 0] * delta[d, 0] + delta[d, 1] * delta[d, 1] + delta[d, 2] * delta[d, 2])
+            if dmag > REATTACH_DELTA_H * h[d]:
+                f = 3
+            else:
+                for k in range(3):
+                    w[d, k] = ts * (acc[d, k] - acc[c, k])
+        elif f == 1 and ts < lim:
+            f = 3
+        if f == 3:
+            nnew += 1
+        flag[t] = f
+    return ndrop, nnew
+
+
+@nb.njit(cache=True)
+def drifts(grains, carriers, trace, acc, w):
+    """w = t_s (a_d - a_c) for the ``grains`` that have a carrier (t_s = 3 / trace)."""
+    for t in range(grains.shape[0]):
+        d = grains[t]
+        c = carriers[d]
+        if c < 0:
+            continue
+        tr = trace[d]
+        ts = 3.0 / tr if tr > 0 else np.inf
+        for k in range(3):
+            w[d, k] = ts * (acc[d, k] - acc[c, k])

@@ -43,6 +43,29 @@ def _ic(n_gas: int, r_in: float, seed: int = 42):
     return add_dust(gas, "1mm", dust_fraction=0.01, grain_density_gcc=1.0)
 
 
+def warm_up(r_in: float, physics: dict) -> None:
+    """Compile (or load from numba's cache) every kernel that the timed run reaches, on a 400 + 400 particle
+    disc, so that no compilation falls into the wall time: two cycles of a few bins (the substep kernels),
+    the parallel finite checks (otherwise only for >= PARALLEL_MIN_ROWS rows) and the accretion path (a
+    particle moved inside the accretion radius)."""
+    import numpy as np
+
+    from . import integrate
+
+    warm = integrate.Simulation(_ic(400, r_in, seed=1), physics)
+    lo = float(warm.particle_timesteps().min())
+    r_acc = float(warm.phys["r_acc"]) if warm.phys["gravity"] else 0.0
+    if r_acc > 0:
+        warm.p.pos[0] *= 0.5 * r_acc / float(np.linalg.norm(warm.p.pos[0]))
+    saved = integrate.PARALLEL_MIN_ROWS
+    integrate.PARALLEL_MIN_ROWS = 0
+    try:
+        for _ in range(2):
+            warm.advance(min(warm.timestep(), 4.0 * lo))
+    finally:
+        integrate.PARALLEL_MIN_ROWS = saved
+
+
 def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, queue, physics=None) -> None:
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     import numba
@@ -54,9 +77,7 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
     numba.set_num_threads(threads)
     t0 = time.perf_counter()
     physics = {"time_stepping": stepping, **(physics or {})}
-    warm = Simulation(_ic(400, r_in, seed=1), physics)  # compile / load the cache
-    for _ in range(2):
-        warm.advance(min(warm.timestep(), 2e-3))
+    warm_up(r_in, physics)
     compile_s = time.perf_counter() - t0
     ic = _ic(n_gas, r_in)
     t_end = ic.time + years / units.UTIME_YR

@@ -263,6 +263,39 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
     return rho_g, rho_d, numden, drho_dh
 
 
+@nb.njit(cache=True)
+def int_max(a):
+    """The largest entry of an integer array, 0 if it is empty (one pass; no numpy call overhead)."""
+    m = 0
+    for i in range(a.shape[0]):
+        if a[i] > m or i == 0:
+            m = a[i]
+    return int(m)
+
+
+@nb.njit(cache=True, parallel=True)
+def _search_h(h, targets, factor, scalar, hs):
+    """hs = h, then hs[targets] *= factor (per target; ``scalar`` where factor is empty)."""
+    for i in nb.prange(h.shape[0]):
+        hs[i] = h[i]
+    for t in nb.prange(targets.shape[0]):
+        hs[targets[t]] *= factor[t] if factor.shape[0] else scalar
+
+
+@nb.njit(cache=True, parallel=True)
+def next_search_factor(targets, h, h_before, out, base):
+    """out[targets] = base * clip(h / h_before, 1, 1.5): the search widening for the targets' next
+    evaluation, from the growth of h over this step (h_before: per target)."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        g = h[i] / h_before[t]
+        if g < 1.0:
+            g = 1.0
+        elif g > 1.5:
+            g = 1.5
+        out[i] = base * g
+
+
 def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0, factor=None):
     """Solve h for ``targets`` in place and return their symmetric lists (every j with r_ij < support
     max(h_i, h_j), in tree-walk order), from one pair of tree walks per group of targets sharing a tree
@@ -280,8 +313,9 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     box = np.asarray(box, dtype=np.float64)
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     rsup = support(kk)
-    hs = h.copy()  # the largest h each particle may reach here
-    hs[targets] *= SEARCH_FACTOR if factor is None else factor
+    hs = np.empty_like(h)  # the largest h each particle may reach here
+    _search_h(h, targets, np.empty(0) if factor is None else np.ascontiguousarray(factor, dtype=np.float64),
+              SEARCH_FACTOR, hs)
     tree.refit(hs)
     order, st, gstart = leaf_groups(tree, targets)
     radius = rsup * hs[st]
@@ -289,7 +323,7 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     hout = np.empty(len(st))
     status = np.zeros(len(st), np.int8)
     _solve_h_groups(st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status)
-    worst = int(status.max()) if len(status) else 0
+    worst = int_max(status)
     if worst == 2:
         bad = st[status == 2]
         raise HConvergenceError(f"smoothing length did not converge for {len(bad)} particle(s) "

@@ -22,7 +22,8 @@ import numpy as np
 
 from . import __version__, attach, units
 from .config import PHYSICS_PARAMS, check_physics, default_physics
-from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h
+from .density import (SEARCH_FACTOR, HConvergenceError, compute_densities, int_max, neighbours_and_h,
+                      next_search_factor)
 from .drag import (REGIME_NAMES, apply_operator, drag_mode_code, implicit_coupled_block,
                    implicit_dust, kernel_sums, lambda_rho_code, pair_coefficients)
 from .eos import eos_code, sound_speed_at
@@ -109,6 +110,25 @@ def _active_rows(tick1, T):
             out[n] = i
             n += 1
     return out[:n].copy()
+
+
+@nb.njit(cache=True)
+def _column_sums(a):
+    """a.sum(axis=0) of an (n, m) integer array in one row-major pass (numpy's is strided)."""
+    out = np.zeros(a.shape[1], np.int64)
+    for i in range(a.shape[0]):
+        for k in range(a.shape[1]):
+            out[k] += a[i, k]
+    return out
+
+
+@nb.njit(cache=True)
+def _first_not_positive(a):
+    """Index of the first entry that is not > 0 (NaN included), -1 if none."""
+    for i in range(a.shape[0]):
+        if not a[i] > 0:
+            return i
+    return -1
 
 
 @nb.njit(cache=True)
@@ -456,7 +476,7 @@ class Simulation:
         except HConvergenceError as e:
             raise SimulationError(f"t={self.time:.6g}: {e}") from None
         # next search: allow the growth of this step again (block steps: h changes more over long steps)
-        self.h_factor[targets] = SEARCH_FACTOR * np.clip(p.h[targets] / h_before, 1.0, 1.5)
+        next_search_factor(targets, p.h, h_before, self.h_factor, SEARCH_FACTOR)
         t1 = _time.perf_counter()
         per = self.box > 0
         if per.any():
@@ -505,7 +525,7 @@ class Simulation:
                               ph["drag_K"], ph["drag_ts"], self.drag_kernel, self.kk, bool(ph["backreaction"]),
                               norm, self.coef, regimes, self.trace,
                               bool(ph["drag_normalise"]) and not ph["backreaction"])
-            self.last_regimes = regimes.sum(axis=0)
+            self.last_regimes = _column_sums(regimes)
             self.regime_counts += self.last_regimes
             if ph["drag_scheme"] == "explicit":
                 lv = np.zeros((n, 3))
@@ -576,8 +596,8 @@ class Simulation:
                      float(ph["courant"]), float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
                      float(ph["explicit_drag_factor"]) * 3.0 if explicit else 0.0,
                      2.0 if ph["backreaction"] else 1.0, orbit, float(ph["M_star"]), float(ph["dt_max"]), out)
-        bad = np.nonzero(~(out > 0))[0]  # NaN or not positive: no bin could hold it
-        if len(bad):
+        if _first_not_positive(out) >= 0:  # NaN or not positive: no bin could hold it
+            bad = np.nonzero(~(out > 0))[0]
             i = rows[bad[0]]
             raise SimulationError(f"t={self.time:.6g}: step limit {out[bad[0]]:.6g} of particle id "
                                   f"{int(p.ids[i])} (h {p.h[i]:.6g}, c_s {self.cs[i]:.6g}, |a| "
@@ -796,7 +816,7 @@ class Simulation:
         n = np.empty(len(targets), np.int64)
         _drag_substep_counts(targets, self.trace, np.ascontiguousarray(tau, dtype=np.float64),
                              float(ph["drag_substep_factor"]), float(ph["drag_max_substeps"]), n)
-        self.stats["drag_substeps"] = int(n.max()) if len(n) else 0
+        self.stats["drag_substeps"] = int_max(n)
         return n
 
     def _predicted(self, T: int, dtick: float) -> np.ndarray:
@@ -966,33 +986,23 @@ class Simulation:
         if not self.attach_on:
             return
         p = self.p
-        rows = np.nonzero(p.species[targets] == DUST)[0]
-        if not len(rows):
-            return
-        d = targets[rows]
-        tr = self.trace[d]
-        with np.errstate(divide="ignore"):
-            ts = np.where(tr > 0, 3.0 / tr, np.inf)
-        dt_d = self.particle_timesteps(d) if dt_limit is None else dt_limit[rows]
-        lim = float(self.phys["drag_attach"]) * dt_d
+        targets = np.ascontiguousarray(targets, dtype=np.int64)
+        dt_lim = self.particle_timesteps(targets) if dt_limit is None else dt_limit
+        flag = np.empty(len(targets), np.int8)
         cr = self.carrier_row
-        drop = (cr[d] >= 0) & (ts > 2.0 * lim)
-        changed = bool(drop.any())
-        cr[d[drop]] = -1
-        dmag = np.sqrt(np.einsum("ij,ij->i", self.delta[d], self.delta[d]))
-        att = cr[d] >= 0
-        new = (~att & (ts < lim)) | (att & (dmag > attach.REATTACH_DELTA_H * p.h[d]))
-        if new.any():
-            c = np.empty(int(new.sum()), np.int64)
-            attach.nearest_gas(d[new], rows[new], self.offs, self.nbr, p.pos, self.box, p.species, c)
-            cr[d[new]] = c  # -1 where no gas neighbour: the grain stays free
+        ndrop, nnew = attach.select(targets, p.species, self.trace, np.ascontiguousarray(dt_lim, dtype=np.float64),
+                                    float(self.phys["drag_attach"]), cr, self.delta, p.h, self.acc, self.w, flag)
+        if nnew:
+            rows = np.nonzero(flag == 3)[0]  # rows of the CSR lists: the lists are in the order of targets
+            d = targets[rows]
+            c = np.empty(len(d), np.int64)
+            attach.nearest_gas(d, rows, self.offs, self.nbr, p.pos, self.box, p.species, c)
+            cr[d] = c  # -1 where no gas neighbour: the grain stays free
             ok = c >= 0
-            attach.offsets(d[new][ok], c[ok], p.pos, self.box, self.delta)
-            changed = True
-        if changed:
+            attach.offsets(d[ok], c[ok], p.pos, self.box, self.delta)
+            attach.drifts(d, cr, self.trace, self.acc, self.w)
+        if ndrop or nnew:
             self._grains = None
-        da = d[cr[d] >= 0]
-        self.w[da] = ts[cr[d] >= 0][:, None] * (self.acc[da] - self.acc[cr[da]])
         self.stats["attached"] = int(len(self._attached()))
 
     @property

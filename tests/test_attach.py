@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from test_settling import _evolve, _relaxed_column, _with_dust
 
-from dustsph import setups, units
+from dustsph import attach, setups, units
 from dustsph.dust import add_dust
 from dustsph.integrate import Simulation
 from dustsph.io import read_snapshot, write_snapshot
@@ -134,3 +134,63 @@ def test_negative_drag_attach_is_refused(column):
     gas, _ = column
     with pytest.raises(ValueError, match="drag_attach"):
         Simulation(_with_dust(gas, "1um"), {"drag_attach": -0.5})
+
+
+def _decisions_reference(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w):
+    """The attachment decisions of attach.select written out in numpy (the former glue of
+    Simulation._update_attachment): returns (flag, carriers, w) without touching the inputs."""
+    carriers, w = carriers.copy(), w.copy()
+    flag = np.zeros(len(targets), np.int8)
+    rows = np.nonzero(species[targets] == DUST)[0]
+    d = targets[rows]
+    with np.errstate(divide="ignore"):
+        ts = np.where(trace[d] > 0, 3.0 / trace[d], np.inf)
+    lim = factor * dt_limit[rows]
+    drop = (carriers[d] >= 0) & (ts > 2.0 * lim)
+    carriers[d[drop]] = -1
+    att = carriers[d] >= 0
+    dmag = np.sqrt(np.einsum("ij,ij->i", delta[d], delta[d]))
+    new = (~att & (ts < lim)) | (att & (dmag > attach.REATTACH_DELTA_H * h[d]))
+    flag[rows] = np.where(new, 3, np.where(drop, 2, 1))
+    keep = att & ~new
+    w[d[keep]] = ts[keep][:, None] * (acc[d[keep]] - acc[carriers[d[keep]]])
+    return flag, carriers, w
+
+
+@pytest.mark.parametrize("n_targets", [40, 3000])
+def test_attachment_decisions_match_numpy(n_targets):
+    """attach.select (one compiled pass, parallel) against the same decisions in numpy: drop where
+    t_s > 2 f dt, attach a free grain where t_s < f dt, a new carrier where |delta| > h, w = t_s (a_d - a_c)
+    for every grain that keeps its carrier; no trace (t_s infinite) never attaches."""
+    rng = np.random.default_rng(5)
+    n = 4000
+    species = np.where(rng.random(n) < 0.5, DUST, GAS).astype(np.int8)
+    trace = rng.uniform(0.0, 4.0, n)
+    trace[rng.random(n) < 0.05] = 0.0
+    h = rng.uniform(0.5, 1.5, n)
+    delta = rng.normal(0.0, 0.6, (n, 3))
+    acc = rng.normal(size=(n, 3))
+    gas = np.nonzero(species == GAS)[0]
+    carriers = np.where((species == DUST) & (rng.random(n) < 0.6), rng.choice(gas, n), -1).astype(np.int64)
+    w0 = rng.normal(size=(n, 3))
+    targets = np.sort(rng.choice(n, n_targets, replace=False)).astype(np.int64)
+    dt_limit = rng.uniform(0.1, 10.0, n_targets)
+    want_flag, want_cr, want_w = _decisions_reference(targets, species, trace, dt_limit, 0.5, carriers, delta, h,
+                                                      acc, w0)
+    flag = np.full(n_targets, -1, np.int8)
+    cr, w = carriers.copy(), w0.copy()
+    ndrop, nnew = attach.select(targets, species, trace, dt_limit, 0.5, cr, delta, h, acc, w, flag)
+    assert np.array_equal(flag, want_flag)
+    assert np.array_equal(cr, want_cr)
+    assert np.array_equal(w, want_w)
+    assert (ndrop, nnew) == (int((flag == 2).sum()), int((flag == 3).sum()))
+    assert ndrop > 0 and nnew > 0 and (flag == 1).any()  # every branch is exercised
+    grains = targets[flag == 3]
+    cr[grains] = rng.choice(gas, len(grains))
+    cr[grains[::4]] = -1  # no gas neighbour found: stays free, w untouched
+    attach.drifts(grains, cr, trace, acc, w)
+    ok = grains[cr[grains] >= 0]
+    with np.errstate(divide="ignore"):
+        ts = np.where(trace[ok] > 0, 3.0 / trace[ok], np.inf)
+    assert np.array_equal(w[ok], ts[:, None] * (acc[ok] - acc[cr[ok]]))
+    assert np.array_equal(w[grains[::4]], want_w[grains[::4]])

@@ -36,3 +36,30 @@ def test_h_converged_random_cloud():
         r = np.linalg.norm(pos - pos[i], axis=1)
         ref = sum(kernel_w(x, h[i]) for x in r)
         assert abs(ref / numden[i] - 1) < 1e-12
+
+
+def test_search_radius_helpers_match_numpy():
+    """The compiled glue of neighbours_and_h and Simulation.evaluate against numpy: hs = h with the
+    targets' h widened (per target or by SEARCH_FACTOR), the next widening clip(h / h_before, 1, 1.5)
+    x SEARCH_FACTOR, and the largest status (0 for none)."""
+    from dustsph.density import SEARCH_FACTOR, _search_h, int_max, next_search_factor
+
+    rng = np.random.default_rng(2)
+    h = rng.uniform(0.5, 2.0, 1000)
+    targets = np.sort(rng.choice(1000, 300, replace=False)).astype(np.int64)
+    factor = rng.uniform(1.0, 1.5, 300)
+    for f, scale in ((factor, factor), (np.empty(0), SEARCH_FACTOR)):
+        hs = np.empty_like(h)
+        _search_h(h, targets, f, SEARCH_FACTOR, hs)
+        want = h.copy()
+        want[targets] *= scale
+        assert np.array_equal(hs, want)
+    h_before = h[targets] * rng.uniform(0.5, 1.2, 300) ** 2
+    out = np.full(1000, -1.0)
+    next_search_factor(targets, h, h_before, out, SEARCH_FACTOR)
+    want = np.full(1000, -1.0)
+    want[targets] = SEARCH_FACTOR * np.clip(h[targets] / h_before, 1.0, 1.5)
+    assert np.array_equal(out, want)
+    assert (out[targets] == SEARCH_FACTOR).any() and (out[targets] == 1.5 * SEARCH_FACTOR).any()
+    for a in (np.array([0, 2, 1], np.int8), np.array([-3, -1], np.int64), np.zeros(0, np.int8)):
+        assert int_max(a) == (int(a.max()) if len(a) else 0)

@@ -120,3 +120,15 @@ def test_finite_check_names_array_and_particle(n_x, name):
     if name not in ("position", "velocity"):  # only the state is checked after a drift
         sim._check_finite("test", state_only=True)
     sim._check_finite("test", targets=np.arange(p.n - 3))  # not among the targets
+
+
+def test_small_reductions_match_numpy():
+    """The compiled reductions of the substep glue: regime counts per column, the first step limit that is
+    not positive (NaN included)."""
+    from dustsph.integrate import _column_sums, _first_not_positive
+
+    a = np.random.default_rng(1).integers(0, 5, (777, 3))
+    assert np.array_equal(_column_sums(a), a.sum(axis=0))
+    assert np.array_equal(_column_sums(a[:0]), np.zeros(3, np.int64))
+    x = np.array([1.0, 2.0, np.nan, -1.0])
+    assert _first_not_positive(x) == 2 and _first_not_positive(x[:2]) == -1 and _first_not_positive(x[3:]) == 0
