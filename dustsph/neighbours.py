@@ -78,13 +78,13 @@ def _build(pos, leaf):
     stack[0] = 0
     depth[0] = 0
     sp = 1
+    _bounds(idx, 0, n, pos, lo, hi, 0)  # every other node's box comes from its parent's partition
     while sp > 0:
         sp -= 1
         node = stack[sp]
         d = depth[sp]
         s = start[node]
         e = end[node]
-        _bounds(idx, s, e, pos, lo, hi, node)
         if e - s <= leaf or d >= 120:
             continue
         ax = 0
@@ -94,23 +94,55 @@ def _build(pos, leaf):
                 ext = hi[node, k] - lo[node, k]
                 ax = k
         mid = 0.5 * (lo[node, ax] + hi[node, ax])
-        # partition idx[s:e] by pos[:, ax] < mid
+        # partition idx[s:e] by pos[:, ax] < mid, with the boxes of both sides on the way
+        lx0 = ly0 = lz0 = rx0 = ry0 = rz0 = np.inf
+        lx1 = ly1 = lz1 = rx1 = ry1 = rz1 = -np.inf
         i = s
         j = e - 1
         while i <= j:
-            if pos[idx[i], ax] < mid:
+            p = idx[i]
+            x = pos[p, 0]
+            y = pos[p, 1]
+            z = pos[p, 2]
+            if pos[p, ax] < mid:
+                lx0 = min(lx0, x)
+                lx1 = max(lx1, x)
+                ly0 = min(ly0, y)
+                ly1 = max(ly1, y)
+                lz0 = min(lz0, z)
+                lz1 = max(lz1, z)
                 i += 1
             else:
-                tmp = idx[i]
                 idx[i] = idx[j]
-                idx[j] = tmp
+                idx[j] = p
+                rx0 = min(rx0, x)
+                rx1 = max(rx1, x)
+                ry0 = min(ry0, y)
+                ry1 = max(ry1, y)
+                rz0 = min(rz0, z)
+                rz1 = max(rz1, z)
                 j -= 1
         m = i
-        if m == s or m == e:  # all coincident along ax: split by count
-            m = (s + e) // 2
         l = nnode
         r = nnode + 1
         nnode += 2
+        if m == s or m == e:  # all coincident along ax: split by count
+            m = (s + e) // 2
+            _bounds(idx, s, m, pos, lo, hi, l)
+            _bounds(idx, m, e, pos, lo, hi, r)
+        else:
+            lo[l, 0] = lx0
+            lo[l, 1] = ly0
+            lo[l, 2] = lz0
+            hi[l, 0] = lx1
+            hi[l, 1] = ly1
+            hi[l, 2] = lz1
+            lo[r, 0] = rx0
+            lo[r, 1] = ry0
+            lo[r, 2] = rz0
+            hi[r, 0] = rx1
+            hi[r, 1] = ry1
+            hi[r, 2] = rz1
         start[l] = s
         end[l] = m
         start[r] = m

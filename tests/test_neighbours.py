@@ -310,3 +310,26 @@ def test_refit_gives_the_exact_node_boxes_and_h():
     tree.refit(h2)
     tree.move()
     check(h2)
+
+
+def test_built_boxes_are_tight_with_coincident_particles():
+    """The build takes each child's box from its parent's partition; where particles coincide along the
+    split axis it splits by count and fits both boxes directly. Either way every node's box is the exact
+    bounds of its particles, and the lists still match brute force."""
+    rng = np.random.default_rng(4)
+    pos = np.concatenate([rng.normal(size=(700, 3)), np.tile([[0.3, -0.2, 0.1]], (300, 1)),
+                          np.column_stack([np.full(100, 0.5), rng.normal(size=(100, 2))])])
+    h = np.full(len(pos), 0.2)
+    tree = Tree(pos, h, np.zeros(3))
+    p, _, idx, start, end, left, right, lo, hi, hmax = tree.arrays()
+    assert np.array_equal(np.sort(idx), np.arange(len(pos)))
+    for node in range(len(start)):
+        sel = idx[start[node]:end[node]]
+        assert len(sel)
+        assert np.array_equal(lo[node], p[sel].min(axis=0)) and np.array_equal(hi[node], p[sel].max(axis=0))
+        if left[node] >= 0:
+            assert start[left[node]] == start[node] and end[right[node]] == end[node]
+    offs, nbr = symmetric(tree, h, np.arange(len(pos)))
+    d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
+    want = [set(np.nonzero(row < 2 * 0.2)[0].tolist()) for row in d]
+    assert _csr_sets(offs, nbr) == want
