@@ -990,8 +990,9 @@ class Simulation:
         dt_lim = self.particle_timesteps(targets) if dt_limit is None else dt_limit
         flag = np.empty(len(targets), np.int8)
         cr = self.carrier_row
-        ndrop, nnew = attach.select(targets, p.species, self.trace, np.ascontiguousarray(dt_lim, dtype=np.float64),
-                                    float(self.phys["drag_attach"]), cr, self.delta, p.h, self.acc, self.w, flag)
+        dt_lim = np.ascontiguousarray(dt_lim, dtype=np.float64)
+        ndrop, nnew = attach.select(targets, p.species, self.trace, dt_lim, float(self.phys["drag_attach"]), cr,
+                                    self.delta, p.h, self.acc, self.w, flag)
         if nnew:
             rows = np.nonzero(flag == 3)[0]  # rows of the CSR lists: the lists are in the order of targets
             d = targets[rows]

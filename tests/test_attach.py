@@ -175,8 +175,8 @@ def test_attachment_decisions_match_numpy(n_targets):
     w0 = rng.normal(size=(n, 3))
     targets = np.sort(rng.choice(n, n_targets, replace=False)).astype(np.int64)
     dt_limit = rng.uniform(0.1, 10.0, n_targets)
-    want_flag, want_cr, want_w = _decisions_reference(targets, species, trace, dt_limit, 0.5, carriers, delta, h,
-                                                      acc, w0)
+    want_flag, want_cr, want_w = _decisions_reference(targets, species, trace, dt_limit, 0.5, carriers, delta,
+                                                      h, acc, w0)
     flag = np.full(n_targets, -1, np.int8)
     cr, w = carriers.copy(), w0.copy()
     ndrop, nnew = attach.select(targets, species, trace, dt_limit, 0.5, cr, delta, h, acc, w, flag)

@@ -131,4 +131,5 @@ def test_small_reductions_match_numpy():
     assert np.array_equal(_column_sums(a), a.sum(axis=0))
     assert np.array_equal(_column_sums(a[:0]), np.zeros(3, np.int64))
     x = np.array([1.0, 2.0, np.nan, -1.0])
-    assert _first_not_positive(x) == 2 and _first_not_positive(x[:2]) == -1 and _first_not_positive(x[3:]) == 0
+    assert _first_not_positive(x) == 2 and _first_not_positive(x[:2]) == -1
+    assert _first_not_positive(x[3:]) == 0
