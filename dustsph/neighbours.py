@@ -33,29 +33,33 @@ IDX = np.int32  # particle indices in the candidate and neighbour lists (half th
 
 
 @nb.njit(cache=True, inline="always")
+def _extend(b, p, pos):
+    """The box b = (x0, y0, z0, x1, y1, z1) grown to hold particle p (b = EMPTY_BOX to start). Kept in a
+    tuple, the running bounds live in registers: kept in lo and hi, every particle costs six loads and
+    stores (the compiler cannot rule out that lo, hi and pos overlap), 5x slower."""
+    x = pos[p, 0]
+    y = pos[p, 1]
+    z = pos[p, 2]
+    return min(b[0], x), min(b[1], y), min(b[2], z), max(b[3], x), max(b[4], y), max(b[5], z)
+
+
+EMPTY_BOX = (np.inf, np.inf, np.inf, -np.inf, -np.inf, -np.inf)
+
+
+@nb.njit(cache=True, inline="always")
+def _store(b, lo, hi, node):
+    for k in range(3):
+        lo[node, k] = b[k]
+        hi[node, k] = b[k + 3]
+
+
+@nb.njit(cache=True, inline="always")
 def _bounds(idx, s, e, pos, lo, hi, node):
-    """Tight bounding box of the particles idx[s:e] into lo[node], hi[node] (inverted when empty). The
-    running bounds live in scalars: kept in the arrays, every particle costs six loads and stores (the
-    compiler cannot rule out that lo, hi and pos overlap), 5x slower."""
-    x0 = y0 = z0 = np.inf
-    x1 = y1 = z1 = -np.inf
+    """Tight bounding box of the particles idx[s:e] into lo[node], hi[node] (inverted when empty)."""
+    b = EMPTY_BOX
     for t in range(s, e):
-        p = idx[t]
-        x = pos[p, 0]
-        y = pos[p, 1]
-        z = pos[p, 2]
-        x0 = min(x0, x)
-        x1 = max(x1, x)
-        y0 = min(y0, y)
-        y1 = max(y1, y)
-        z0 = min(z0, z)
-        z1 = max(z1, z)
-    lo[node, 0] = x0
-    lo[node, 1] = y0
-    lo[node, 2] = z0
-    hi[node, 0] = x1
-    hi[node, 1] = y1
-    hi[node, 2] = z1
+        b = _extend(b, idx[t], pos)
+    _store(b, lo, hi, node)
 
 
 @nb.njit(cache=True)
@@ -95,32 +99,18 @@ def _build(pos, leaf):
                 ax = k
         mid = 0.5 * (lo[node, ax] + hi[node, ax])
         # partition idx[s:e] by pos[:, ax] < mid, with the boxes of both sides on the way
-        lx0 = ly0 = lz0 = rx0 = ry0 = rz0 = np.inf
-        lx1 = ly1 = lz1 = rx1 = ry1 = rz1 = -np.inf
+        lb = rb = EMPTY_BOX
         i = s
         j = e - 1
         while i <= j:
             p = idx[i]
-            x = pos[p, 0]
-            y = pos[p, 1]
-            z = pos[p, 2]
             if pos[p, ax] < mid:
-                lx0 = min(lx0, x)
-                lx1 = max(lx1, x)
-                ly0 = min(ly0, y)
-                ly1 = max(ly1, y)
-                lz0 = min(lz0, z)
-                lz1 = max(lz1, z)
+                lb = _extend(lb, p, pos)
                 i += 1
             else:
                 idx[i] = idx[j]
                 idx[j] = p
-                rx0 = min(rx0, x)
-                rx1 = max(rx1, x)
-                ry0 = min(ry0, y)
-                ry1 = max(ry1, y)
-                rz0 = min(rz0, z)
-                rz1 = max(rz1, z)
+                rb = _extend(rb, p, pos)
                 j -= 1
         m = i
         l = nnode
@@ -131,18 +121,8 @@ def _build(pos, leaf):
             _bounds(idx, s, m, pos, lo, hi, l)
             _bounds(idx, m, e, pos, lo, hi, r)
         else:
-            lo[l, 0] = lx0
-            lo[l, 1] = ly0
-            lo[l, 2] = lz0
-            hi[l, 0] = lx1
-            hi[l, 1] = ly1
-            hi[l, 2] = lz1
-            lo[r, 0] = rx0
-            lo[r, 1] = ry0
-            lo[r, 2] = rz0
-            hi[r, 0] = rx1
-            hi[r, 1] = ry1
-            hi[r, 2] = rz1
+            _store(lb, lo, hi, l)
+            _store(rb, lo, hi, r)
         start[l] = s
         end[l] = m
         start[r] = m
