@@ -217,7 +217,10 @@ def test_resume_refuses_other_initial_conditions(mixture_ic, tmp_path):
 
 def test_bench_disc_reports_the_machine_ceiling():
     """With 1 and 2 threads the bench also measures what this machine allows any code: the parallel
-    efficiency of a trivially parallel loop and of a random gather (both sane fractions)."""
+    efficiency of a trivially parallel loop and of a random gather, each the 1-thread time over twice the
+    2-thread time of its own runs. The bounds only catch garbage: on a shared virtual machine the ratio of
+    two short timings scatters (1.30 measured for the gather on 2026-12-17, which the old bound of 1.2
+    failed)."""
     import json
 
     r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--repeat", 2,
@@ -227,8 +230,12 @@ def test_bench_disc_reports_the_machine_ceiling():
         assert len(case["wall_s_runs"]) == 2 and case["wall_s"] == min(case["wall_s_runs"])
     ceiling = out["machine_ceiling"]
     assert ceiling["threads"] == 2
-    for key in ("compute_efficiency", "gather_efficiency"):
-        assert 0.2 < ceiling[key] < 1.2, (key, ceiling)
+    one, two = ceiling["runs"]
+    assert one["threads"] == 1 and two["threads"] == 2
+    for key in ("compute", "gather"):
+        assert one[f"{key}_s"] > 0 and two[f"{key}_s"] > 0, ceiling
+        assert ceiling[f"{key}_efficiency"] == one[f"{key}_s"] / (2 * two[f"{key}_s"]), (key, ceiling)
+        assert 0.1 < ceiling[f"{key}_efficiency"] < 3.0, (key, ceiling)
 
 
 def test_bench_disc_refuses_no_repeat():
