@@ -219,8 +219,8 @@ def test_bench_disc_reports_the_machine_ceiling():
     """With 1 and 2 threads the bench also measures what this machine allows any code: the parallel
     efficiency of a trivially parallel loop and of a random gather, each the 1-thread time over twice the
     2-thread time of its own runs. The bounds only catch garbage: on a shared virtual machine the ratio of
-    two short timings scatters (1.30 measured for the gather on 2026-12-17, which the old bound of 1.2
-    failed)."""
+    two short timings scatters (the gather's read 1.30 and 1.47 in bench calls on 2026-12-17, and the old
+    bound of 1.2 failed this test once that day)."""
     import json
 
     r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--repeat", 2,
