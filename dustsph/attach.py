@@ -84,6 +84,20 @@ def offsets(grains, carriers, pos, box, delta):
             delta[d, k] = dk
 
 
+@nb.njit(cache=True, inline="always")
+def _stopping_time(trace, d):
+    """t_s = 3 / trace of grain d (trace: the summed pair drag rates), inf without gas neighbours."""
+    tr = trace[d]
+    return 3.0 / tr if tr > 0 else np.inf
+
+
+@nb.njit(cache=True, inline="always")
+def _drift(d, c, ts, acc, w):
+    """The terminal drift of grain d against its carrier c: w = t_s (a_d - a_c)."""
+    for k in range(3):
+        w[d, k] = ts * (acc[d, k] - acc[c, k])
+
+
 @nb.njit(cache=True, parallel=True)
 def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w, flag):
     """The attachment decisions for the dust among ``targets`` (dt_limit[t]: target t's step limit), with
@@ -98,8 +112,7 @@ def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w
         if species[d] != DUST:
             flag[t] = 0
             continue
-        tr = trace[d]
-        ts = 3.0 / tr if tr > 0 else np.inf
+        ts = _stopping_time(trace, d)
         lim = factor * dt_limit[t]
         f = 1
         c = carriers[d]
@@ -113,8 +126,7 @@ def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w
             if dmag > REATTACH_DELTA_H * h[d]:
                 f = 3
             else:
-                for k in range(3):
-                    w[d, k] = ts * (acc[d, k] - acc[c, k])
+                _drift(d, c, ts, acc, w)
         elif f == 1 and ts < lim:
             f = 3
         if f == 3:
@@ -129,9 +141,5 @@ def drifts(grains, carriers, trace, acc, w):
     for t in range(grains.shape[0]):
         d = grains[t]
         c = carriers[d]
-        if c < 0:
-            continue
-        tr = trace[d]
-        ts = 3.0 / tr if tr > 0 else np.inf
-        for k in range(3):
-            w[d, k] = ts * (acc[d, k] - acc[c, k])
+        if c >= 0:
+            _drift(d, c, _stopping_time(trace, d), acc, w)

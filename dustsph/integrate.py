@@ -596,12 +596,12 @@ class Simulation:
                      float(ph["courant"]), float(ph["zeta"]), float(ph["av_beta"]), float(ph["force_factor"]),
                      float(ph["explicit_drag_factor"]) * 3.0 if explicit else 0.0,
                      2.0 if ph["backreaction"] else 1.0, orbit, float(ph["M_star"]), float(ph["dt_max"]), out)
-        if _first_not_positive(out) >= 0:  # NaN or not positive: no bin could hold it
-            bad = np.nonzero(~(out > 0))[0]
-            i = rows[bad[0]]
-            raise SimulationError(f"t={self.time:.6g}: step limit {out[bad[0]]:.6g} of particle id "
+        b = _first_not_positive(out)  # NaN or not positive: no bin could hold it
+        if b >= 0:
+            i = rows[b]
+            raise SimulationError(f"t={self.time:.6g}: step limit {out[b]:.6g} of particle id "
                                   f"{int(p.ids[i])} (h {p.h[i]:.6g}, c_s {self.cs[i]:.6g}, |a| "
-                                  f"{np.linalg.norm(self.acc[i]):.6g}); {len(bad)} particle(s) without a "
+                                  f"{np.linalg.norm(self.acc[i]):.6g}); {int(np.sum(~(out > 0)))} particle(s) without a "
                                   f"finite positive step")
         return out
 
@@ -987,10 +987,10 @@ class Simulation:
             return
         p = self.p
         targets = np.ascontiguousarray(targets, dtype=np.int64)
-        dt_lim = self.particle_timesteps(targets) if dt_limit is None else dt_limit
+        dt_lim = np.ascontiguousarray(self.particle_timesteps(targets) if dt_limit is None else dt_limit,
+                                      dtype=np.float64)
         flag = np.empty(len(targets), np.int8)
         cr = self.carrier_row
-        dt_lim = np.ascontiguousarray(dt_lim, dtype=np.float64)
         ndrop, nnew = attach.select(targets, p.species, self.trace, dt_lim, float(self.phys["drag_attach"]), cr,
                                     self.delta, p.h, self.acc, self.w, flag)
         if nnew:
