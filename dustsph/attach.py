@@ -27,7 +27,7 @@ import numba as nb
 import numpy as np
 
 from .neighbours import separation
-from .particles import DUST
+from .particles import DUST, GAS
 
 REATTACH_DELTA_H = 1.0  # a new carrier once |delta| > this x h of the grain (the nearest gas lies within ~h)
 
@@ -43,7 +43,7 @@ def nearest_gas(targets, rows, offs, nbr, pos, box, species, out):
         bd = np.inf
         for k in range(offs[row], offs[row + 1]):
             j = nbr[k]
-            if species[j] != 0:
+            if species[j] != GAS:
                 continue
             dx, dy, dz, r2 = separation(pos, i, j, box)
             if r2 < bd:
@@ -143,3 +143,138 @@ def drifts(grains, carriers, trace, acc, w):
         c = carriers[d]
         if c >= 0:
             _drift(d, c, _stopping_time(trace, d), acc, w)
+
+
+@nb.njit(cache=True)
+def uncarried_slots(rows, carrier_row):
+    """The slots t of ``rows`` whose particle is not carried by a gas particle (carrier_row < 0)."""
+    out = np.empty(rows.shape[0], np.int64)
+    n = 0
+    for t in range(rows.shape[0]):
+        if carrier_row[rows[t]] < 0:
+            out[n] = t
+            n += 1
+    return out[:n]
+
+
+class Carriers:
+    """The bookkeeping of the carried grains of a run: which gas particle carries which grain (the state's
+    ``carrier_row``), their offsets ``delta`` and drifts ``w`` (state arrays, kept aligned by
+    :meth:`dustsph.state.State.take`), the attachment decisions after each evaluation, the placement after
+    drifts and kicks, and the restart data (carriers by particle id).
+
+    ``on``: the run uses carried grains (``drag_attach`` > 0, implicit drag without backreaction, dust present).
+    """
+
+    def __init__(self, state, box, on: bool, extra: dict | None = None):
+        self.state = state
+        self.box = box
+        self.on = on
+        n = state.n
+        extra = extra or {}
+        state.carrier_row = np.full(n, -1, np.int64)
+        if on and "carrier_id" in extra and len(extra["carrier_id"]) == n:
+            ids = state.p.ids
+            cid = np.asarray(extra["carrier_id"], dtype=np.int64)
+            order = np.argsort(ids, kind="stable")
+            att = np.nonzero(cid >= 0)[0]
+            k = np.minimum(np.searchsorted(ids, cid[att], sorter=order), n - 1)
+            rows = order[k]
+            ok = ids[rows] == cid[att]
+            state.carrier_row[att[ok]] = rows[ok]
+            state.delta = np.array(extra["carrier_delta"], dtype=np.float64).reshape(n, 3)
+            state.w = np.array(extra["carrier_w"], dtype=np.float64).reshape(n, 3)
+        else:
+            state.delta = np.zeros((n, 3))
+            state.w = np.zeros((n, 3))
+        self._grains = None  # rows of the attached grains, for the state generation _grains_gen
+        self._grains_gen = -1
+        self._free_key = self._free_cache = None
+
+    def attached(self) -> np.ndarray:
+        """Rows of the attached grains (cached until an attachment changes or the rows do)."""
+        if self._grains is None or self._grains_gen != self.state.generation:
+            self._grains = np.nonzero(self.state.carrier_row >= 0)[0]
+            self._grains_gen = self.state.generation
+        return self._grains
+
+    def free_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The particles of ``rows`` not carried by a gas particle: those that drift and kick on their own
+        (cached while the attachments and ``rows`` stay the same objects)."""
+        if not self.on or not len(self.attached()):
+            return rows
+        key = (self.attached(), rows)
+        if self._free_key is None or any(a is not b for a, b in zip(key, self._free_key)):
+            self._free_cache = rows[uncarried_slots(rows, self.state.carrier_row)]
+            self._free_key = key
+        return self._free_cache
+
+    def free_slots(self, targets: np.ndarray) -> np.ndarray:
+        """Slots of ``targets`` that are not carried (all of them when nothing is)."""
+        if self.on and len(self.attached()):
+            return uncarried_slots(targets, self.state.carrier_row)
+        return np.arange(len(targets), dtype=np.int64)
+
+    @property
+    def carrier_id(self) -> np.ndarray:
+        """Id of each particle's carrier (-1: none)."""
+        cr = self.state.carrier_row
+        return np.where(cr >= 0, self.state.p.ids[np.maximum(cr, 0)], -1)
+
+    def update(self, targets, dt_limit, drag_attach: float, offs, nbr) -> None:
+        """After an evaluation of ``targets`` (rows of the current lists ``offs``/``nbr``) with step limits
+        ``dt_limit``: attach the dust targets with t_s < drag_attach x their limit to their nearest gas
+        neighbour, detach those with t_s > 2 drag_attach x the limit (between the two a grain keeps its
+        state: no flapping), give a new carrier where |delta| > REATTACH_DELTA_H h, and set each attached
+        grain's terminal drift w = t_s (a_d - a_c) from the new accelerations (see :func:`select`)."""
+        if not self.on:
+            return
+        s = self.state
+        p = s.p
+        targets = np.ascontiguousarray(targets, dtype=np.int64)
+        dt_lim = np.ascontiguousarray(dt_limit, dtype=np.float64)
+        flag = np.empty(len(targets), np.int8)
+        cr = s.carrier_row
+        ndrop, nnew = select(targets, p.species, s.trace, dt_lim, float(drag_attach), cr, s.delta, p.h, s.acc,
+                             s.w, flag)
+        if nnew:
+            rows = np.nonzero(flag == 3)[0]  # rows of the CSR lists: the lists are in the order of targets
+            d = targets[rows]
+            c = np.empty(len(d), np.int64)
+            nearest_gas(d, rows, offs, nbr, p.pos, self.box, p.species, c)
+            cr[d] = c  # -1 where no gas neighbour: the grain stays free
+            ok = c >= 0
+            offsets(d[ok], c[ok], p.pos, self.box, s.delta)
+            drifts(d, cr, s.trace, s.acc, s.w)
+        if ndrop or nnew:
+            self._grains = None
+
+    def place(self, dt: float | None = None) -> None:
+        """v_d = v_c + w for every attached grain; after a drift by ``dt`` also delta += w dt and
+        x_d = x_c + delta (w from the grain's last evaluation)."""
+        if not self.on:
+            return
+        grains = self.attached()
+        if len(grains):
+            s = self.state
+            place(grains, s.carrier_row, s.p.pos, s.p.vel, s.delta, s.w, self.box, 0.0 if dt is None else float(dt),
+                  dt is not None)
+
+    def detach_from(self, lost: np.ndarray) -> None:
+        """The grains carried by the particles of rows ``lost`` (accreted or escaped) continue free, and lost
+        grains are carried no more (within a block-step cycle their rows stay until the compaction)."""
+        if not self.on or not len(lost):
+            return
+        g = self.attached()
+        cr = self.state.carrier_row
+        hit = g[np.isin(cr[g], lost) | np.isin(g, lost)]
+        if len(hit):
+            cr[hit] = -1
+            self._grains = None
+
+    def restart_data(self, order: np.ndarray) -> dict:
+        """The restart arrays in the file's row ``order`` (carriers by id): empty when not in use."""
+        if not self.on:
+            return {}
+        s = self.state
+        return {"carrier_id": self.carrier_id[order], "carrier_delta": s.delta[order], "carrier_w": s.w[order]}

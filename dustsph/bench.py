@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from . import setups
-from .integrate import Simulation
+from .simulation import Simulation
 
 
 def _problem(kind: str, n: int):
@@ -37,7 +37,7 @@ def _time_steps(snap, steps: int) -> dict:
     pairs = len(sim.nbr)
     h = sim.p.h
     out = {}
-    if sim.phys["gravity"]:  # cost of one orbit at 100 au with the global (BF05) step
+    if sim.phys.gravity:  # cost of one orbit at 100 au with the global (BF05) step
         steps_orbit = 2 * math.pi / dt
         out = {"dt": dt, "steps_per_orbit_100au": steps_orbit, "wall_per_orbit_s": steps_orbit * wall / steps}
     return {**out, "N": n, "steps": steps, "wall_per_step_s": wall / steps,

@@ -50,20 +50,21 @@ def warm_up(r_in: float, physics: dict) -> None:
     particle moved inside the accretion radius)."""
     import numpy as np
 
-    from . import integrate
+    from . import checks
+    from .simulation import Simulation
 
-    warm = integrate.Simulation(_ic(400, r_in, seed=1), physics)
+    warm = Simulation(_ic(400, r_in, seed=1), physics)
     lo = float(warm.particle_timesteps().min())
-    r_acc = float(warm.phys["r_acc"]) if warm.phys["gravity"] else 0.0
+    r_acc = float(warm.phys.r_acc) if warm.phys.gravity else 0.0
     if r_acc > 0:
         warm.p.pos[0] *= 0.5 * r_acc / float(np.linalg.norm(warm.p.pos[0]))
-    saved = integrate.PARALLEL_MIN_ROWS
-    integrate.PARALLEL_MIN_ROWS = 0
+    saved = checks.PARALLEL_MIN_ROWS
+    checks.PARALLEL_MIN_ROWS = 0
     try:
         for _ in range(2):
             warm.advance(min(warm.timestep(), 4.0 * lo))
     finally:
-        integrate.PARALLEL_MIN_ROWS = saved
+        checks.PARALLEL_MIN_ROWS = saved
 
 
 def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, queue, physics=None) -> None:
@@ -72,7 +73,7 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
     import numpy as np
 
     from . import units
-    from .integrate import Simulation
+    from .simulation import Simulation
 
     numba.set_num_threads(threads)
     t0 = time.perf_counter()
@@ -90,15 +91,15 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
         sim.advance(min(sim.timestep(), t_end - sim.time))
         cycles += 1
         if stepping == "block":
-            bins_used.update(np.unique(sim.bins).tolist())
-            substeps += sim.nsub_last
+            bins_used.update(np.unique(sim.state.bins).tolist())
+            substeps += sim.blocks.substeps
     wall = time.perf_counter() - wall0
     r = {"R_in_au": r_in, "N_gas": n_gas, "N_dust": n_gas, "time_stepping": stepping, "threads": threads,
          "simulated_yr": years, "wall_s": wall, "particle_updates": int(sim.updates),
          "updates_per_s_per_core": sim.updates / wall / threads, "cycles": cycles, "substeps": substeps,
          "yr_per_wall_hour": years / wall * 3600.0, "wall_s_per_yr": wall / years,
          "bins_used": sorted(bins_used), "n_bins": len(bins_used),
-         "bin_histogram_last_cycle": np.bincount(sim.bins).tolist() if stepping == "block" else [],
+         "bin_histogram_last_cycle": np.bincount(sim.state.bins).tolist() if stepping == "block" else [],
          "phases_s": {k: round(v, 3) for k, v in sim.timers.items()},
          "woken": int(sim.stats.get("woken", 0)), "compile_or_cache_load_s": compile_s,
          "accreted": sim.snap.accreted_count.tolist(), "escaped": sim.snap.escaped_count.tolist(),
@@ -234,7 +235,7 @@ def main(args) -> None:
     from .config import apply_settings
 
     physics: dict = {}
-    apply_settings(getattr(args, "set", None) or [], {}, {}, physics)
+    apply_settings(getattr(args, "set", None) or [], None, {}, physics)
     repeat = int(getattr(args, "repeat", 1))
     if repeat < 1:
         raise ValueError(f"--repeat {repeat}: must be >= 1")

@@ -1,7 +1,10 @@
-"""The ``dustsph`` command line: setup, run, add-dust, info, bench (+ reduce, plot from dustsph.analysis).
+"""The ``dustsph`` command line. Every sub-command is registered in :func:`build_parser`: setup, params,
+run, relax, add-dust, info, bench here; reduce and plot (:mod:`dustsph.analysis.commands`), summary
+(:mod:`dustsph.summary`) and export (:mod:`dustsph.interop`).
 
 Errors in the input (unknown parameter, bad value, a file that is not a snapshot) print one line
-``dustsph: error: ...`` and exit with code 2, without touching existing outputs.
+``dustsph: error: ...`` and exit with code 2, without touching existing outputs; a run that stops on
+NaN/inf or an h that does not converge exits with code 3.
 """
 from __future__ import annotations
 
@@ -28,37 +31,40 @@ def _cmd_setup(args):
     print(f"{args.problem}: {p.count(0)} gas + {p.count(1)} dust particles -> {out}")
 
 
+def _print_table(title: str, table) -> None:
+    from .params import describe
+
+    print(title)
+    for row in describe(table):
+        bf05 = f" (BF05: {row['bf05']})" if row["bf05"] is not None else ""
+        print(f"  {row['name']:<20} {row['default']!r:<14} {row['doc']} [{row['unit']}; {row['allowed']}]{bf05}")
+
+
 def _cmd_list(args):
     from . import setups
-    from .config import PHYSICS_PARAMS
+    from .config import Physics
 
     if args.problem:
-        mod = setups.get(args.problem)
-        print(f"{args.problem} parameters:")
-        for k, (d, desc) in mod.PARAMS.items():
-            print(f"  {k:<16} {d!r:<14} {desc}")
-    print("physics parameters (settable with --set in setup and run):")
-    for k, (d, desc) in PHYSICS_PARAMS.items():
-        print(f"  {k:<20} {d!r:<14} {desc}")
+        _print_table(f"{args.problem} parameters:", setups.get(args.problem).Params)
+    _print_table("physics parameters (settable with --set in setup and run):", Physics)
 
 
 def _physics_overrides(args) -> dict:
-    from .config import PHYSICS_PARAMS, apply_settings
+    from .config import apply_settings
 
     phys: dict = {}
-    apply_settings(args.set, {}, {}, phys)
+    apply_settings(args.set, None, {}, phys)
     if getattr(args, "drag", None):
         phys["drag_scheme"] = args.drag
     if getattr(args, "backreaction", None):
         phys["backreaction"] = args.backreaction == "on"
-    for k in phys:
-        assert k in PHYSICS_PARAMS
     return phys
 
 
 def _cmd_run(args):
-    from .integrate import parse_time, run
+    from .driver import run
     from .io import read_snapshot
+    from .units import parse_time
 
     ic = read_snapshot(args.ic)  # validates the file before anything is written
     ic.particles.validate()
@@ -74,11 +80,10 @@ def _cmd_run(args):
 
 
 def _cmd_relax(args):
-    import shutil
-    import tempfile
-
-    from .integrate import parse_time, run
+    from .atomic import atomic_copy
+    from .driver import run
     from .io import read_snapshot
+    from .units import parse_time
 
     ic = read_snapshot(args.ic)
     if ic.particles.count(1):
@@ -87,13 +92,7 @@ def _cmd_relax(args):
     rundir = Path(args.rundir) if args.rundir else out.with_suffix("").with_name(out.stem + "_run")
     final = run(args.ic, rundir, duration=parse_time(args.duration), dt_out=parse_time(args.dt_out),
                 physics_overrides=_physics_overrides(args), echo=not args.quiet)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.")
-    import os
-
-    os.close(fd)
-    shutil.copyfile(final, tmp)
-    os.replace(tmp, out)
+    atomic_copy(final, out)
     print(out)
 
 
@@ -219,13 +218,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 
-    for modname in ("dustsph.analysis.commands", "dustsph.dust_commands", "dustsph.interop"):
-        try:
-            mod = __import__(modname, fromlist=["register"])
-        except ImportError:
-            continue
-        if hasattr(mod, "register"):
-            mod.register(sub)
+    from . import interop, summary
+    from .analysis import commands
+
+    commands.register(sub)  # reduce, plot
+    summary.register(sub)  # summary
+    interop.register(sub)  # export
     return ap
 
 
@@ -245,7 +243,7 @@ def main(argv=None) -> int:
         sys.stderr.close()
         return 0
     except Exception as e:  # SimulationError and friends
-        from .integrate import SimulationError
+        from .errors import SimulationError
 
         if isinstance(e, SimulationError):
             print(f"dustsph: simulation stopped: {e}", file=sys.stderr)

@@ -13,6 +13,7 @@ import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
+from .particles import GAS
 from .neighbours import (Tree, gather, group_candidates, group_coords, grouped, leaf_groups, min_image,
                          select_pairs, separation, unsort_lists)
 
@@ -160,7 +161,7 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
         cx = 0.0
         cy = 0.0
         cz = 0.0
-        gas_i = species[i] == 0
+        gas_i = species[i] == GAS
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             dx, dy, dz, r2 = separation(pos, i, j, box)
@@ -169,7 +170,7 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
             sn += w
             if species[j] == species[i]:
                 dh += mass[j] * kernel_dwdhk(r, hi, kk)
-            if species[j] == 0:
+            if species[j] == GAS:
                 sg += mass[j] * w
                 if vgrad and gas_i and j != i:  # m_j v_ij x / . grad_i W_ij(h_i)
                     c = mass[j] * kernel_fk(r, hi, kk)

@@ -42,6 +42,7 @@ import numpy as np
 from . import units
 from .kernel import drag_kernel_k
 from .neighbours import separation
+from .particles import DUST, GAS
 
 DRAG_MODES = {"physical": 0, "constant-K": 1, "constant-ts": 2}
 REGIME_NAMES = ("epstein", "stokes_re<1", "stokes_1<re<800", "stokes_re>800")
@@ -74,6 +75,45 @@ def stopping_time(s, rho_int, rho_g, cs, dv, lam_rho):
     return 8.0 * rho_int * s / (1.32 * rho_g * dv), 3
 
 
+@nb.njit(cache=True, inline="always")
+def drag_pair_weight(pref, r, r2, hi, hj, kernel_kind, kk):
+    """pref x Dbar_ij r^2 / (r^2 + eta^2 hbar^2), Dbar the mean of the pair's drag kernels with h_i and h_j:
+    the one weight of every drag sum (the pair coefficients and their normalisation); symmetric in i, j."""
+    hbar = 0.5 * (hi + hj)
+    dbar = 0.5 * (drag_kernel_k(r, hi, kernel_kind, kk) + drag_kernel_k(r, hj, kernel_kind, kk))
+    return pref * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+
+
+@nb.njit(cache=True, inline="always")
+def pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const):
+    """The drag coefficient K = rho_d / t_s of the dust-gas pair (d, g) in the drag ``mode`` (0 physical:
+    the regime of BF05 section 2 from the pair's relative speed and mean sound speed; 1 constant K; 2
+    constant t_s), and the regime code (-1 in the test modes)."""
+    if mode == 1:
+        return k_const, -1
+    if mode == 2:
+        return rho_own[d] / ts_const, -1
+    dvx = vel[d, 0] - vel[g, 0]
+    dvy = vel[d, 1] - vel[g, 1]
+    dvz = vel[d, 2] - vel[g, 2]
+    dv = np.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
+    ts, reg = stopping_time(s, rho_int, rho_own[g], 0.5 * (cs[d] + cs[g]), dv, lam_rho)
+    return rho_own[d] / ts, reg
+
+
+@nb.njit(cache=True, inline="always")
+def drag_pair(i, j, r, r2, vel, mass, h, species, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const,
+              kernel_kind, kk):
+    """c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) of a pair of different species
+    (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair exchanges
+    equal and opposite momentum."""
+    d = i if species[i] == DUST else j
+    g = j if species[i] == DUST else i
+    kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
+    c = drag_pair_weight(3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]), r, r2, h[i], h[j], kernel_kind, kk)
+    return c, reg
+
+
 @nb.njit(cache=True, parallel=True)
 def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_kind, kk, out):
     """S_i = sum_j (m_j / rho_j) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) over the other species: the drag rate of a
@@ -89,10 +129,7 @@ def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_
             dx, dy, dz, r2 = separation(pos, i, j, box)
             if r2 == 0.0:
                 continue
-            r = np.sqrt(r2)
-            hbar = 0.5 * (h[i] + h[j])
-            dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
-            acc += mass[j] / rho_own[j] * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            acc += drag_pair_weight(mass[j] / rho_own[j], np.sqrt(r2), r2, h[i], h[j], kernel_kind, kk)
         out[i] = acc
 
 
@@ -117,37 +154,23 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             coef[k] = 0.0
             if species[j] == si:
                 continue
-            if si == 0 and not backreaction:
+            if si == GAS and not backreaction:
                 continue
             dx, dy, dz, r2 = separation(pos, i, j, box)
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
-            d = i if si == 1 else j
-            g = j if si == 1 else i
-            if mode == 1:
-                kcoef = k_const
-            elif mode == 2:
-                kcoef = rho_own[d] / ts_const
-            else:
-                dvx = vel[d, 0] - vel[g, 0]
-                dvy = vel[d, 1] - vel[g, 1]
-                dvz = vel[d, 2] - vel[g, 2]
-                dv = np.sqrt(dvx * dvx + dvy * dvy + dvz * dvz)
-                ts, reg = stopping_time(s, rho_int, rho_own[g], 0.5 * (cs[d] + cs[g]), dv, lam_rho)
-                kcoef = rho_own[d] / ts
-                if si == 1:
-                    regimes[t, reg] += 1
-            hbar = 0.5 * (h[i] + h[j])
-            dbar = 0.5 * (drag_kernel_k(r, h[i], kernel_kind, kk) + drag_kernel_k(r, h[j], kernel_kind, kk))
-            c = 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+            c, reg = drag_pair(i, j, r, r2, vel, mass, h, species, rho_own, cs, mode, s, rho_int, lam_rho,
+                               k_const, ts_const, kernel_kind, kk)
+            if si == DUST and reg >= 0:
+                regimes[t, reg] += 1
             if inline:
-                ssum += mass[j] / rho_own[j] * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+                ssum += drag_pair_weight(mass[j] / rho_own[j], r, r2, h[i], h[j], kernel_kind, kk)
             elif norm[0] >= 0.0:  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
                 c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
             coef[k] = c
             tr += c
-        if inline and si == 1:
+        if inline and si == DUST:
             norm[i] = ssum
             tr = 0.0
             for k in range(offs[t], offs[t + 1]):

@@ -36,13 +36,12 @@ def add_dust(snap: Snapshot, grain_size, dust_fraction: float = 0.01, grain_dens
     physics["grain_size_cm"] = s_cm
     physics["grain_density_gcc"] = float(grain_density_gcc)
     config["physics"] = physics
-    config["t_inject"] = snap.time
     config["dust"] = {"grain_size": str(grain_size), "grain_label": units.format_length_cm(s_cm),
                       "grain_size_cm": s_cm, "dust_fraction": dust_fraction,
-                      "grain_density_gcc": float(grain_density_gcc), "t_inject": snap.time}
+                      "grain_density_gcc": float(grain_density_gcc)}
     initial = snap.initial_mass.copy()
     initial[DUST] += m_dust_total
     return Snapshot(Particles.concatenate([gas, dust]), time=snap.time, step=snap.step, config=config,
                     accreted_mass=snap.accreted_mass, escaped_mass=snap.escaped_mass,
                     accreted_count=snap.accreted_count, escaped_count=snap.escaped_count, initial_mass=initial,
-                    grain_size_cm=s_cm, grain_density_gcc=float(grain_density_gcc))
+                    grain_size_cm=s_cm, grain_density_gcc=float(grain_density_gcc), t_inject=snap.time)

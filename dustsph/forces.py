@@ -26,14 +26,56 @@ import numpy as np
 
 from .kernel import kernel_fk
 from .neighbours import separation
+from .particles import DUST, GAS
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
+
+
+@nb.njit(cache=True, inline="always")
+def hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, theta, inv_rho_int, zeta, beta,
+               all_pairs, gradh, omega, kk, fsw):
+    """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2):
+    returns (c, s) with a_i += c r_ij and s the pair's viscous signal term f_ab |mu_ab| (0 unless the pair
+    approaches). Gas-gas: pressure with void fractions (BF05 12) and viscosity; gas-dust: the mixed pressure
+    on either side (BF05 12, 15). m_i c(i, j) = m_j c(j, i): the pair forces are equal and opposite."""
+    r = np.sqrt(r2)
+    hi = h[i]
+    hj = h[j]
+    fi = kernel_fk(r, hi, kk)
+    fj = kernel_fk(r, hj, kk)
+    fbar = 0.5 * (fi + fj)  # grad_i W_ij = fbar * r_ij
+    sig = 0.0
+    if species[i] == GAS and species[j] == GAS:
+        ri = rho_own[i]
+        rj = rho_own[j]
+        if gradh:
+            pterm = (pres[i] * theta[i] / (omega[i] * ri * ri) * fi
+                     + pres[j] * theta[j] / (omega[j] * rj * rj) * fj)
+        else:
+            pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
+        term = 0.0
+        vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
+        if vdotr < 0.0 or all_pairs:
+            hbar = 0.5 * (hi + hj)
+            mu = hbar * vdotr / (r2 + ETA2 * hbar * hbar)
+            cbar = 0.5 * (cs[i] + cs[j])
+            visc = -zeta * cbar * mu
+            if vdotr < 0.0:
+                fab = 0.5 * (fsw[i] + fsw[j])
+                visc += beta * fab * mu * mu
+                sig = -fab * mu
+            term += visc / (0.5 * (ri + rj))
+        return -mass[j] * (term * fbar + pterm), sig
+    if species[i] == GAS:  # gas i, dust j: mixed pressure on gas (eq. 12)
+        return -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar, sig
+    return -mass[j] * pres[j] * inv_rho_int / rho_own[j] * fbar, sig  # dust i, gas j (eq. 15)
 
 
 @nb.njit(cache=True, parallel=True)
 def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pres, cs, theta, inv_rho_int,
                 zeta, beta, all_pairs, gradh, omega, kk, acc, vsig_max, fsw):
-    """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle.
+    """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle
+    (:func:`hydro_pair` over each target's list, dust-dust pairs skipped).
 
     ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
     ``theta`` the gas void fraction at gas particles, ``fsw`` the switch value of the beta term per particle.
@@ -45,46 +87,15 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
         az = 0.0
         vmax = 0.0
         si = species[i]
-        hi = h[i]
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
-            if j == i:
-                continue
-            sj = species[j]
-            if si == 1 and sj == 1:
+            if j == i or (si == DUST and species[j] == DUST):
                 continue
             dx, dy, dz, r2 = separation(pos, i, j, box)
-            r = np.sqrt(r2)
-            hj = h[j]
-            fi = kernel_fk(r, hi, kk)
-            fj = kernel_fk(r, hj, kk)
-            fbar = 0.5 * (fi + fj)  # grad_i W_ij = fbar * r_ij
-            if si == 0 and sj == 0:
-                ri = rho_own[i]
-                rj = rho_own[j]
-                if gradh:
-                    pterm = (pres[i] * theta[i] / (omega[i] * ri * ri) * fi
-                             + pres[j] * theta[j] / (omega[j] * rj * rj) * fj)
-                else:
-                    pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
-                term = 0.0
-                vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
-                if vdotr < 0.0 or all_pairs:
-                    hbar = 0.5 * (hi + hj)
-                    mu = hbar * vdotr / (r2 + ETA2 * hbar * hbar)
-                    cbar = 0.5 * (cs[i] + cs[j])
-                    visc = -zeta * cbar * mu
-                    if vdotr < 0.0:
-                        fab = 0.5 * (fsw[i] + fsw[j])
-                        visc += beta * fab * mu * mu
-                        if -fab * mu > vmax:
-                            vmax = -fab * mu
-                    term += visc / (0.5 * (ri + rj))
-                c = -mass[j] * (term * fbar + pterm)
-            elif si == 0:  # gas i, dust j: mixed pressure on gas (eq. 12)
-                c = -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar
-            else:  # dust i, gas j: mixed pressure on dust (eq. 15)
-                c = -mass[j] * pres[j] * inv_rho_int / rho_own[j] * fbar
+            c, sig = hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, theta,
+                                inv_rho_int, zeta, beta, all_pairs, gradh, omega, kk, fsw)
+            if sig > vmax:
+                vmax = sig
             ax += c * dx
             ay += c * dy
             az += c * dz

@@ -3,17 +3,17 @@
 Root attributes: ``schema`` ('dustsph-snapshot'), ``schema_version``, ``time`` (code units), ``step``,
 ``umass_g``, ``udist_cm``, ``utime_s``, ``dustsph_version``, ``config`` (the run's resolved configuration,
 JSON), ``accreted_mass`` and ``escaped_mass`` (code units, [gas, dust]), ``accreted_count``,
-``escaped_count`` ([gas, dust]), ``initial_mass`` ([gas, dust]).
+``escaped_count`` ([gas, dust]), ``initial_mass`` ([gas, dust]), ``t_inject`` (the dust injection time, code
+units; absent without dust; schema 2: version 1 files kept it in the configuration, from where it is read).
 Groups ``gas`` and ``dust`` (dust absent before injection), each with datasets ``position`` (N,3),
 ``velocity`` (N,3), ``mass`` (N), ``smoothing_length`` (N), ``density`` (N), ``id`` (N, int64).
 Dust group attributes: ``grain_size_cm``, ``grain_density_gcc``.
-Files are written to a temporary name in the same directory, flushed, fsynced and renamed, so a killed
-writer never leaves a half-written file under the final name; a reader rejects files of another schema.
+Files are written atomically (:mod:`dustsph.atomic`), so a killed writer never leaves a half-written file
+under the final name; a reader rejects files of another schema.
 """
 from __future__ import annotations
 
 import json
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,10 +22,12 @@ import h5py
 import numpy as np
 
 from . import __version__, units
+from .atomic import atomic_path
 from .particles import DUST, GAS, Particles
 
 SCHEMA = "dustsph-snapshot"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 SNAP_RE = re.compile(r"^snap_(\d{5,})\.h5$")
 
 
@@ -49,6 +51,7 @@ class Snapshot:
     grain_size_cm: float = None
     grain_density_gcc: float = None
     extra: dict = field(default_factory=dict)  # restart data (e.g. accelerations), stored under /restart
+    t_inject: float = None  # dust injection time (code units), None without dust
     written_by: str = None  # dustsph version that wrote the file (read back from the root attribute)
 
     def __post_init__(self):
@@ -70,10 +73,8 @@ class Snapshot:
 def write_snapshot(path, snap: Snapshot) -> Path:
     """Write ``snap`` to ``path`` atomically (temporary file + fsync + rename)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     p = snap.particles
-    try:
+    with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             a = f.attrs
             a["schema"] = SCHEMA
@@ -90,6 +91,8 @@ def write_snapshot(path, snap: Snapshot) -> Path:
             a["accreted_count"] = snap.accreted_count
             a["escaped_count"] = snap.escaped_count
             a["initial_mass"] = snap.initial_mass
+            if snap.t_inject is not None:
+                a["t_inject"] = float(snap.t_inject)
             for code, name in ((GAS, "gas"), (DUST, "dust")):
                 sel = p.species == code
                 if code == DUST and not np.any(sel) and snap.grain_size_cm is None:
@@ -108,18 +111,6 @@ def write_snapshot(path, snap: Snapshot) -> Path:
                 r = f.create_group("restart")
                 for k, v in snap.extra.items():
                     r.create_dataset(k, data=np.asarray(v))
-            f.flush()
-            os.fsync(f.id.get_vfd_handle())
-        os.replace(tmp, path)
-        try:
-            dfd = os.open(path.parent, os.O_RDONLY)
-            os.fsync(dfd)
-            os.close(dfd)
-        except OSError:
-            pass
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 
@@ -146,8 +137,9 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
         if f.attrs.get("schema") != SCHEMA:
             raise SnapshotError(f"{path}: not a dustsph snapshot (HDF5 file without schema={SCHEMA!r})")
         ver = int(f.attrs.get("schema_version", -1))
-        if ver != SCHEMA_VERSION:
-            raise SnapshotError(f"{path}: snapshot schema version {ver}, this dustsph reads {SCHEMA_VERSION}")
+        if ver not in READABLE_VERSIONS:
+            raise SnapshotError(f"{path}: snapshot schema version {ver}, this dustsph reads "
+                                f"{', '.join(map(str, READABLE_VERSIONS))}")
         for key in ("umass_g", "udist_cm", "utime_s"):
             if not np.isclose(float(f.attrs[key]), getattr(units, key.upper()), rtol=1e-12):
                 raise SnapshotError(f"{path}: unit {key}={f.attrs[key]} differs from dustsph code units")
@@ -173,12 +165,28 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
         if restart and "restart" in f:
             extra = {k: f["restart"][k][...] for k in f["restart"]}
         a = f.attrs
+        config = json.loads(a["config"])
+        if "t_inject" in a:
+            t_inject = float(a["t_inject"])
+        else:
+            t_inject = _config_t_inject(config) if ver == 1 and gsize is not None else None
         return Snapshot(Particles.concatenate(parts), time=float(a["time"]), step=int(a["step"]),
-                        config=json.loads(a["config"]), accreted_mass=a["accreted_mass"],
+                        config=config, t_inject=t_inject, accreted_mass=a["accreted_mass"],
                         escaped_mass=a["escaped_mass"], accreted_count=a["accreted_count"],
                         escaped_count=a["escaped_count"], initial_mass=a["initial_mass"],
                         grain_size_cm=gsize, grain_density_gcc=gdens, extra=extra,
                         written_by=str(a.get("dustsph_version", "?")))
+
+
+def _config_t_inject(config: dict):
+    """The injection time of a schema-1 snapshot, from its configuration (run, dust, then top level)."""
+    for sec in (config.get("run"), config.get("dust"), config):
+        if isinstance(sec, dict):
+            if sec.get("t_inject") is not None:
+                return float(sec["t_inject"])
+            if sec.get("t_inject_yr") is not None:
+                return units.yr_to_code(float(sec["t_inject_yr"]))
+    return None
 
 
 def snapshot_name(index: int) -> str:

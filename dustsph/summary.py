@@ -25,7 +25,6 @@ renders the dictionary as a fixed-width table with the flags under it.
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import math
 import sys
@@ -33,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, units
-from .config import PHYSICS_PARAMS, default_physics
+from . import __version__, diagnostics, units
+from .atomic import atomic_write_text
+from .config import Physics
+from .diagnostics import sph_densities
 from .particles import DUST, GAS
 
 __all__ = ["THRESHOLDS", "format_summary", "register", "run_summary", "sph_densities"]
@@ -42,7 +43,7 @@ __all__ = ["THRESHOLDS", "format_summary", "register", "run_summary", "sph_densi
 #: limits above which a run is flagged (fractions unless said otherwise)
 THRESHOLDS = {
     "unresolved_gas_fraction": 0.10,  # gas particles with h > H
-    "overdamped_dust_fraction": PHYSICS_PARAMS["h_over_cs_ts_warn"][0],  # dust with h > c_s t_s
+    "overdamped_dust_fraction": Physics().h_over_cs_ts_warn,  # dust with h > c_s t_s
     "escaped_dust_fraction": 0.05,  # dust mass removed beyond r_escape
     "alpha_ss_max": 0.05,  # artificial viscosity as strong as a very turbulent disc
     "mass_balance": 1e-8,  # relative mass-conservation error
@@ -54,35 +55,8 @@ N_BINS = 8
 # ------------------------------------------------------------------------------------------------------------
 # shared helpers
 # ------------------------------------------------------------------------------------------------------------
-def _physics(snap) -> dict:
-    return {**default_physics(), **(snap.config.get("physics") or {})}
-
-
-def sph_densities(snap):
-    """Gas and dust densities (code units) at EVERY particle of ``snap``, by SPH gather sums with the snapshot's h.
-
-    These are the sums the code itself makes (:func:`dustsph.density.compute_densities`, BF05 eq. 8, with the
-    kernel of the run's config), so rho_gas at a dust particle is the gas density the drag there sees.
-
-    Returns
-    -------
-    rho_gas, rho_dust : (N,) arrays in code units.
-    """
-    from .density import compute_densities
-    from .kernel import kernel_code, support
-    from .neighbours import Tree, symmetric
-
-    p = snap.particles
-    if p.n == 0:
-        return np.zeros(0), np.zeros(0)
-    phys = _physics(snap)
-    kk = kernel_code(phys.get("kernel", "M4"))
-    box = np.asarray(phys.get("box", [0.0, 0.0, 0.0]), dtype=np.float64)
-    tree = Tree(p.pos, p.h, box)
-    targets = np.arange(p.n, dtype=np.int64)
-    offs, nbr = symmetric(tree, p.h, targets, support(kk))
-    rho_g, rho_d, _, _ = compute_densities(p.pos, p.h, p.mass, p.species, box, targets, offs, nbr, kk)
-    return rho_g, rho_d
+def _physics(snap) -> Physics:
+    return Physics.from_dict(snap.config.get("physics") or {})
 
 
 def _peek(path: Path):
@@ -114,16 +88,7 @@ def _f(x):
 # ------------------------------------------------------------------------------------------------------------
 def _disc_geometry(snap, phys):
     """Cylindrical R, Omega_K and c_s at every particle (code units); None if not a disc around a star."""
-    from .eos import sound_speed
-
-    p = snap.particles
-    R = np.hypot(p.pos[:, 0], p.pos[:, 1])
-    if not phys.get("gravity", False):
-        return None
-    with np.errstate(divide="ignore"):
-        omega = np.sqrt(float(phys["M_star"]) / np.maximum(R, 1e-300) ** 3)
-    cs = sound_speed(p.pos, phys)
-    return R, omega, cs
+    return diagnostics.disc_geometry(snap.particles.pos, phys)
 
 
 def _stokes(snap, phys, geom, rho_g):
@@ -136,30 +101,29 @@ def _stokes(snap, phys, geom, rho_g):
     s = units.cm_to_code(snap.grain_size_cm)
     rho_int = units.gcc_to_code(snap.grain_density_gcc)
     _, omega, cs = geom if geom is not None else (None, None, None)
-    cs_d = cs[dust] if cs is not None else np.full(dust.sum(), float(phys["cs0"]))
+    cs_d = cs[dust] if cs is not None else np.full(dust.sum(), float(phys.cs0))
     rg = rho_g[dust]
     ok = rg > 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        ts = np.where(ok, s * rho_int / (np.where(ok, rg, 1.0) * cs_d), np.inf)
+        ts = np.where(ok, s * rho_int / (np.where(ok, rg, 1.0) * cs_d), np.inf)  # Epstein, BF05 eq. 19
     out["n_without_gas"] = int(np.count_nonzero(~ok))
     if geom is not None:
         st = omega[dust] * ts
         if np.any(ok):
             out["min"], out["median"], out["max"] = (_f(v) for v in np.percentile(st[ok], [0, 50, 100]))
-    lam_rho = (units.M_H2_G / float(phys.get("sigma_H2_cm2", 2e-15))) / (units.UMASS_G / units.UDIST_CM**2)
     if np.any(ok):
-        lam = lam_rho / rg[ok]
-        out["stokes_regime_fraction"] = _f(np.mean(s >= 2.25 * lam))
+        out["stokes_regime_fraction"] = _f(np.mean(diagnostics.stokes_regime(s, rg[ok], phys.sigma_H2_cm2)))
         # grains carried by a gas particle (t_s << dt; restart data carrier_id >= 0) take no pair drag
         cid = (snap.extra or {}).get("carrier_id")
         paired = ok if cid is None or len(cid) != p.n else ok & (np.asarray(cid)[dust] < 0)
-        out["overdamped_fraction"] = _f(np.mean(p.h[dust][paired] > cs_d[paired] * ts[paired])
-                                        if np.any(paired) else 0.0)
+        out["overdamped_fraction"] = _f(np.mean(diagnostics.overdamped(p.h[dust][paired], cs_d[paired],
+                                                                      ts[paired])) if np.any(paired) else 0.0)
     return out
 
 
 def _mu_one_radius(snap, phys, geom):
     """Radii [au] where the midplane mu crosses 1, and where mu > 1 ('inside', 'outside', ...)."""
+    from .analysis import theory
     from .analysis.interpolate import azimuthal_average
     from .eos import sound_speed
 
@@ -176,11 +140,11 @@ def _mu_one_radius(snap, phys, geom):
     rho_mid = azimuthal_average(p.pos[gas], p.h[gas], p.mass[gas], Rgrid, np.zeros(1))[:, 0]
     pts = np.zeros((len(Rgrid), 3))
     pts[:, 0] = Rgrid
-    cs = sound_speed(pts, phys)
-    omega = np.sqrt(float(phys["M_star"]) / Rgrid**3)
+    cs = sound_speed(pts, phys.to_dict())
+    omega = np.sqrt(float(phys.M_star) / Rgrid**3)
     s = units.cm_to_code(snap.grain_size_cm)
     rho_int = units.gcc_to_code(snap.grain_density_gcc)
-    mu = rho_mid * cs / (omega * s * rho_int)
+    mu = theory.mu_parameter(rho_mid, cs, omega, s, rho_int)
     good = mu > 0
     if not np.any(good):
         return [], "nowhere", None
@@ -210,18 +174,13 @@ def _resolution(snap, phys, geom):
         return res
     R, omega, cs = (a[gas] for a in geom)
     ratio = p.h[gas] / (cs / omega)
-    zeta = float(phys.get("zeta", 0.0))
-    edges = np.geomspace(max(R.min(), 1e-6), R.max() * (1 + 1e-9), N_BINS + 1)
     unres_edges = []
     alphas = []
-    R0 = float(phys.get("R0", 1.0))
+    R0 = float(phys.R0)
     best = None
-    for a, b in itertools.pairwise(edges):
-        sel = (R >= a) & (R < b)
-        if sel.sum() < 3:
-            continue
+    for a, b, sel in diagnostics.radial_bins(R, N_BINS):
         hh = float(np.median(ratio[sel]))
-        alpha = zeta * hh / 10.0
+        alpha = diagnostics.alpha_ss(float(phys.zeta), hh)
         res["bins"].append({"R_au": [_f(units.code_to_au(a)), _f(units.code_to_au(b))], "h_over_H": _f(hh),
                             "alpha_ss": _f(alpha), "n_gas": int(sel.sum())})
         alphas.append(alpha)
@@ -256,12 +215,7 @@ def _summarise_run(paths_times, group_key):
     init = snap.initial_mass
     total0 = float(init.sum())
     balance = abs(float((m + snap.accreted_mass + snap.escaped_mass - init).sum())) / total0 if total0 > 0 else 0.0
-    cfg = snap.config
-    t_inj = None
-    for sec in (cfg.get("run"), cfg.get("dust"), cfg):
-        if isinstance(sec, dict) and sec.get("t_inject") is not None:
-            t_inj = float(sec["t_inject"])
-            break
+    t_inj = snap.t_inject
     with np.errstate(divide="ignore", invalid="ignore"):
         frac = np.where(init > 0, snap.accreted_mass / np.where(init > 0, init, 1.0), 0.0)
         efrac = np.where(init > 0, snap.escaped_mass / np.where(init > 0, init, 1.0), 0.0)
@@ -276,7 +230,7 @@ def _summarise_run(paths_times, group_key):
         "time_since_injection_yr": _f(units.code_to_yr(snap.time - t_inj)) if t_inj is not None else None,
         "n_gas": p.count(GAS),
         "n_dust": p.count(DUST),
-        "zeta": _f(phys.get("zeta")),
+        "zeta": _f(phys.zeta),
         "stokes": _stokes(snap, phys, geom, rho_g),
         "mu1_radius_au": mu_cross,
         "mu_gt_1": mu_where,
@@ -302,7 +256,7 @@ def _pct(x):
 def _flags(s, phys):
     flags = []
     th = dict(THRESHOLDS)
-    th["overdamped_dust_fraction"] = float(phys.get("h_over_cs_ts_warn", th["overdamped_dust_fraction"]))
+    th["overdamped_dust_fraction"] = float(phys.h_over_cs_ts_warn)
     r = s["resolution"]
     if r["unresolved_fraction"] is not None and r["unresolved_fraction"] > th["unresolved_gas_fraction"]:
         where = (f" at R = {r['unresolved_R_au'][0]:.3g}-{r['unresolved_R_au'][1]:.3g} au"
@@ -421,23 +375,15 @@ def format_summary(summary: dict) -> str:
     return "\n".join(out)
 
 
-def _write(path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text + "\n")
-    tmp.replace(path)
-
-
 def _cmd_summary(args):
     s = run_summary(args.paths)
     text = json.dumps(s, indent=2) if args.json else format_summary(s)
     if args.output:
-        _write(args.output, text)
+        atomic_write_text(args.output, text + "\n")
     else:
         print(text)
     if args.json_output:
-        _write(args.json_output, json.dumps(s, indent=2))
+        atomic_write_text(args.json_output, json.dumps(s, indent=2) + "\n")
 
 
 def register(subparsers) -> None:

@@ -106,3 +106,21 @@ def format_length_cm(s_cm: float) -> str:
         if v >= 1.0 - 1e-9:
             return f"{v:g}{unit}"
     return f"{s_cm / _SIZE_UNITS['nm']:g}nm"
+
+
+def parse_time(text) -> float:
+    """A time given as a number (code units) or with a unit: '100yr', '8orbits' (orbits at 100 au = 2 pi)."""
+    if isinstance(text, (int, float)):
+        return float(text)
+    s = str(text).strip()
+    for suffix, factor in (("yr", 1.0 / UTIME_YR), ("orbits", 2 * math.pi), ("orbit", 2 * math.pi)):
+        if s.endswith(suffix):
+            try:
+                return float(s[: -len(suffix)]) * factor
+            except ValueError:
+                break
+    try:
+        return float(s)
+    except ValueError:
+        raise ValueError(f"time {text!r}: expected a number (code units) or a number with 'yr' or 'orbits'") \
+            from None

@@ -21,7 +21,7 @@ from test_settling import _evolve, _relaxed_column, _with_dust
 
 from dustsph import attach, setups, units
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from dustsph.io import read_snapshot, write_snapshot
 from dustsph.particles import DUST, GAS
 
@@ -33,9 +33,9 @@ def column():
 
 def _carriers(sim):
     p = sim.p
-    d = np.nonzero((p.species == DUST) & (sim.carrier_id >= 0))[0]
+    d = np.nonzero((p.species == DUST) & (sim.carriers.carrier_id >= 0))[0]
     row_of = {int(i): k for k, i in enumerate(p.ids)}
-    c = np.array([row_of[int(i)] for i in sim.carrier_id[d]], dtype=np.int64)
+    c = np.array([row_of[int(i)] for i in sim.carriers.carrier_id[d]], dtype=np.int64)
     return d, c
 
 
@@ -50,18 +50,18 @@ def test_carried_grains_move_with_their_carrier_at_the_terminal_velocity(column)
     d, c = _carriers(sim)
     assert len(d) > 0.4 * p.count(DUST), (len(d), p.count(DUST))
     assert np.all(p.species[c] == GAS)
-    assert np.array_equal(p.pos[d], p.pos[c] + sim.delta[d])  # no periodic wrap in z; x, y well inside
-    assert np.array_equal(p.vel[d], p.vel[c] + sim.w[d])
+    assert np.array_equal(p.pos[d], p.pos[c] + sim.state.delta[d])  # no periodic wrap in z; x, y well inside
+    assert np.array_equal(p.vel[d], p.vel[c] + sim.state.w[d])
     z = p.pos[d, 2]
-    ts = sim.s_code * sim.rho_int / (sim.rho_gas_at[d] * sim.cs[d])  # Epstein at the grain
+    ts = sim.c.s_code * sim.c.rho_int / (sim.state.rho_gas_at[d] * sim.state.cs[d])  # Epstein at the grain
     v_term = -om**2 * ts * z
     # displacement relative to the carrier since injection: both sat on one lattice site
     dz0 = np.array([z_inj[int(i)] for i in p.ids[d]]) - np.array([z_inj[int(i)] for i in p.ids[c]])
-    shift = sim.delta[d, 2] - dz0
+    shift = sim.state.delta[d, 2] - dz0
     for lo, hi in ((0.2, 0.7), (0.7, 1.2)):
         m = (np.abs(z) > lo * H) & (np.abs(z) < hi * H)
         assert m.sum() > 50
-        r_w = np.sum(sim.w[d, 2][m] * v_term[m]) / np.sum(v_term[m] ** 2)
+        r_w = np.sum(sim.state.w[d, 2][m] * v_term[m]) / np.sum(v_term[m] ** 2)
         r_s = np.sum(shift[m] * v_term[m]) / np.sum((v_term[m] * (sim.time - t0)) ** 2)
         print(f"|z| {lo}-{hi} H: w / terminal {r_w:.3f}, displacement / integral {r_s:.3f} ({m.sum()} grains)")
         assert abs(r_w - 1) < 0.10
@@ -72,7 +72,7 @@ def test_weakly_coupled_grains_are_never_carried(column):
     gas, cfg = column
     sim = Simulation(_with_dust(gas, "1cm"))
     _evolve(sim, sim.time + 0.3 / cfg["omega"])
-    assert not np.any(sim.carrier_id >= 0)
+    assert not np.any(sim.carriers.carrier_id >= 0)
 
 
 def _disc(attach):
@@ -88,7 +88,7 @@ def _eps_within_1H(sim, edges):
     """Dust-to-gas mass ratio / 0.01 within one scale height c_s / Omega of the midplane, per radial bin."""
     p = sim.p
     R = np.hypot(p.pos[:, 0], p.pos[:, 1])
-    H = sim.cs * np.sqrt(R**3)  # G M = 1
+    H = sim.state.cs * np.sqrt(R**3)  # G M = 1
     Rau = units.code_to_au(R)
     d = p.species == DUST
     out = []
@@ -109,7 +109,7 @@ def test_carried_1um_grains_stay_in_the_gas_of_a_disc():
     assert len(d) > 0.9 * sim.p.count(DUST)
     assert np.all(sim.p.species[c] == GAS)
     assert sim.snap.accreted_count[GAS] > 0  # carriers were lost on the way: their grains went on free
-    assert np.all(np.linalg.norm(sim.delta[d], axis=1) <= sim.p.h[d] * 1.01 + 1e-12)  # re-attached beyond h
+    assert np.all(np.linalg.norm(sim.state.delta[d], axis=1) <= sim.p.h[d] * 1.01 + 1e-12)  # re-attached beyond h
 
 
 def test_resume_with_carried_grains_is_bitwise(column, tmp_path):
@@ -117,7 +117,7 @@ def test_resume_with_carried_grains_is_bitwise(column, tmp_path):
     om = cfg["omega"]
     sim = Simulation(_with_dust(gas, "1um"))
     _evolve(sim, sim.time + 0.2 / om)
-    assert np.any(sim.carrier_id >= 0)
+    assert np.any(sim.carriers.carrier_id >= 0)
     path = tmp_path / "snap_00001.h5"
     write_snapshot(path, sim.snapshot(sim.snap.config))
     resumed = Simulation(read_snapshot(path, restart=True))

@@ -107,12 +107,12 @@ def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
     target = tmp_path / "snap_00001.h5"
     write_snapshot(target, snap)
     before = target.read_bytes()
-    import dustsph.io as io
+    import dustsph.atomic as atomic
 
     def boom(*a, **k):
         raise KeyboardInterrupt("killed during write")
 
-    monkeypatch.setattr(io.os, "fsync", boom)
+    monkeypatch.setattr(atomic.os, "fsync", boom)
     with pytest.raises(KeyboardInterrupt):
         write_snapshot(target, snap)
     assert target.read_bytes() == before  # the old file is untouched
@@ -126,11 +126,14 @@ def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("args,needle", [
     (["setup", "box", "--set", "nx=4"], "unknown parameter 'nx'"),
-    (["setup", "box", "--set", "n_x=abc"], "expected a value of type int"),
-    (["setup", "box", "--set", "rho=-1"], "rho=-1.0 must be > 0"),
-    (["setup", "disc", "--set", "R_in_au=400"], "R_in_au=400.0 must be smaller than R_out_au"),
-    (["setup", "disc", "--set", "av_switch=cullen"], "av_switch='cullen' not allowed; choose one of none, balsara"),
-    (["setup", "disc", "--set", "av_beta=-1"], "av_beta=-1.0 must be >= 0"),
+    (["setup", "box", "--set", "n_x=abc"], "--set n_x='abc': expected an integer >= 4"),
+    (["setup", "box", "--set", "rho=-1"], "--set rho='-1' is not allowed: expected a number > 0"),
+    (["setup", "disc", "--set", "R_in_au=400"], "R_in_au = 400 must be smaller than R_out_au = 300"),
+    (["setup", "disc", "--set", "av_switch=cullen"], "av_switch='cullen' is not allowed: expected one of balsara, "
+                                                     "none"),
+    (["setup", "disc", "--set", "av_beta=-1"], "--set av_beta='-1' is not allowed: expected a number >= 0"),
+    (["run", "IC", "--tmax", "1", "--dt-out", "1", "--set", "kernel=M5"], "kernel='M5' is not allowed: expected "
+                                                                          "one of M4, M6"),
     (["add-dust", "IC", "--grain-size", "1parsec"], "unknown unit"),
 ])
 def test_bad_input_is_a_clear_one_line_error(tmp_path, args, needle):
@@ -140,8 +143,13 @@ def test_bad_input_is_a_clear_one_line_error(tmp_path, args, needle):
         ic = tmp_path / "ic.h5"
         write_snapshot(ic, setups.make("box", ["n_x=4"]))
         args = [str(ic) if a == "IC" else a for a in args]
-    r = dustsph(*args, "-o", out, "--force", check=False) if args[0] == "setup" else \
-        dustsph(*args, "-o", out, check=False)
+    if args[0] == "setup":
+        r = dustsph(*args, "-o", out, "--force", check=False)
+    elif args[0] == "run":
+        r = dustsph(*args, "-o", tmp_path / "rundir", check=False)
+        assert not (tmp_path / "rundir").exists()  # refused before the run directory is made
+    else:
+        r = dustsph(*args, "-o", out, check=False)
     assert r.returncode == 2
     assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert out.read_text() == "keep me"
@@ -181,6 +189,8 @@ def test_nan_in_input_is_rejected(tmp_path):
 
 def test_nan_during_run_stops_with_last_snapshot(tmp_path, monkeypatch):
     import dustsph.integrate as integ
+    from dustsph.driver import run
+    from dustsph.errors import SimulationError
 
     snap = setups.make("box", ["n_x=6"])
     ic = tmp_path / "ic.h5"
@@ -195,8 +205,8 @@ def test_nan_during_run_stops_with_last_snapshot(tmp_path, monkeypatch):
             pos[7, 1] = np.inf
 
     monkeypatch.setattr(integ, "drift_free", poisoned)
-    with pytest.raises(integ.SimulationError, match=r"position of particle id \d+ is not finite after drift"):
-        integ.run(ic, tmp_path / "r", tmax=1.0, dt_out=0.5, echo=False)
+    with pytest.raises(SimulationError, match=r"position of particle id \d+ is not finite after drift"):
+        run(ic, tmp_path / "r", tmax=1.0, dt_out=0.5, echo=False)
     assert (tmp_path / "r" / "snap_failed.h5").exists()
     assert "ERROR" in (tmp_path / "r" / "run.log").read_text()
 

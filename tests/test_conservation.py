@@ -6,7 +6,8 @@ import pytest
 from dustsph.io import Snapshot
 from dustsph.density import compute_densities
 from dustsph.forces import balsara
-from dustsph.integrate import Simulation
+from dustsph.integrate import kick
+from dustsph.simulation import Simulation
 from dustsph.kernel import kernel_dwdh, kernel_f
 from dustsph.particles import Particles
 
@@ -26,7 +27,7 @@ def _cloud(n=600, dust=True, seed=1):
 def test_momentum_and_angular_momentum_conserved():
     sim = Simulation(_cloud())
     p = sim.p
-    f = p.mass[:, None] * sim.acc
+    f = p.mass[:, None] * sim.state.acc
     scale = np.abs(f).sum()
     assert np.abs(f.sum(axis=0)).max() / scale < 1e-12
     torque = np.cross(p.pos, f).sum(axis=0)
@@ -58,14 +59,14 @@ def test_forces_match_brute_force(switch):
     sim = Simulation(snap)
     p = sim.p
     ph = sim.phys
-    cs = sim.cs
+    cs = sim.state.cs
     P = cs**2 * p.rho
     fsw = np.ones(p.n)
     if switch == "balsara":
         fsw = _switch_reference(p, cs)
-        assert np.allclose(sim.fsw, fsw, rtol=1e-10, atol=1e-14)
+        assert np.allclose(sim.state.fsw, fsw, rtol=1e-10, atol=1e-14)
         assert 0.05 < np.median(fsw) < 0.95  # a random velocity field: both div and curl
-    ref = np.zeros_like(sim.acc)
+    ref = np.zeros_like(sim.state.acc)
     for i in range(p.n):
         for j in range(p.n):
             if i == j:
@@ -80,10 +81,10 @@ def test_forces_match_brute_force(switch):
             hb = 0.5 * (p.h[i] + p.h[j])
             mu = hb * vr / (r * r + 1e-3 * hb * hb)
             fab = 0.5 * (fsw[i] + fsw[j])
-            visc = -ph["zeta"] * 0.5 * (cs[i] + cs[j]) * mu + (ph["av_beta"] * fab * mu * mu if vr < 0 else 0.0)
+            visc = -ph.zeta * 0.5 * (cs[i] + cs[j]) * mu + (ph.av_beta * fab * mu * mu if vr < 0 else 0.0)
             term += visc / (0.5 * (p.rho[i] + p.rho[j]))
             ref[i] -= p.mass[j] * term * fbar * d
-    assert np.allclose(sim.acc, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    assert np.allclose(sim.state.acc, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
 
 
 def test_backreaction_drag_conserves_momentum_per_step():
@@ -91,10 +92,10 @@ def test_backreaction_drag_conserves_momentum_per_step():
     snap.config["physics"].update(backreaction=True, drag_mode="constant-ts", drag_ts=1e-3, zeta=0.0)
     sim = Simulation(snap)
     p = sim.p
-    sim.acc[:] = 0.0  # isolate the drag
+    sim.state.acc[:] = 0.0  # isolate the drag
     mom0 = (p.mass[:, None] * p.vel).sum(axis=0)
     scale = (p.mass[:, None] * np.abs(p.vel)).sum()
-    sim.kick(0.05)  # 50 t_s in one implicit kick
+    kick(sim, 0.05)  # 50 t_s in one implicit kick
     mom1 = (p.mass[:, None] * p.vel).sum(axis=0)
     assert np.abs(mom1 - mom0).max() / scale < 1e-10
 
@@ -120,9 +121,9 @@ def test_balsara_switch_on_linear_velocity_fields(field):
     assert inner.sum() > 50
     div = np.zeros(n)
     curl = np.zeros(n)
-    compute_densities(p.pos, p.h, p.mass, p.species, sim.box, np.arange(n), sim.offs, sim.nbr, sim.kk,
+    compute_densities(p.pos, p.h, p.mass, p.species, sim.c.box, np.arange(n), sim.offs, sim.nbr, sim.c.kk,
                       vel=p.vel, vgrad=(div, curl))
-    f = balsara(div, curl, sim.cs, p.h)
+    f = balsara(div, curl, sim.state.cs, p.h)
     d_exact = np.trace(A)
     c_exact = np.linalg.norm([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
     scale = max(abs(d_exact), c_exact)
@@ -132,7 +133,7 @@ def test_balsara_switch_on_linear_velocity_fields(field):
         assert np.all(f[inner] > 0.99)
     else:
         assert np.all(f[inner] < 0.01)
-    assert np.array_equal(sim.fsw[inner], f[inner])  # the Simulation's own
+    assert np.array_equal(sim.state.fsw[inner], f[inner])  # the Simulation's own
 
 
 def test_switch_finite_for_a_gas_particle_among_dust_only():

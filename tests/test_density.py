@@ -3,7 +3,7 @@ import numpy as np
 
 from dustsph import setups
 from dustsph.density import compute_densities, solve_h
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from dustsph.kernel import kernel_w
 from dustsph.neighbours import symmetric
 

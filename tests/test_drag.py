@@ -11,7 +11,7 @@ import pytest
 
 from dustsph import setups
 from dustsph.drag import implicit_dust, lambda_rho_code, stopping_time
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 
 TS = 0.1
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dustsph import setups
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from exact import dustywave
 
 A = 1e-4

@@ -1,14 +1,14 @@
 """The C heap's free pages go back to the system before a tree build once 8 N particle updates have
-passed since the last time (integrate.release_free_memory, Simulation._new_tree): without it a long
+passed since the last time (dustsph.memory, Simulation.new_tree): without it a long
 block-step run's RSS grew with its substeps (glibc keeps the freed, fragmented space of the arrays allocated
 per substep; measured 576 MB instead of 273 MB for 25 000 + 25 000 particles at R_in = 0.5 au over 1000 yr,
 benchmarks/README.md)."""
 import numpy as np
 import pytest
 
-from dustsph import integrate, setups
+from dustsph import memory, setups, simulation
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 
 
 def _rss_mb():
@@ -23,10 +23,10 @@ def _rss_mb():
 def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
     """A trim comes right before a tree build: at the first build and then at the first build after
     TRIM_UPDATES x N particle updates since the last trim, never more often."""
-    monkeypatch.setattr(integrate, "TRIM_UPDATES", trim_updates)
+    monkeypatch.setattr(memory, "TRIM_UPDATES", trim_updates)
     builds = []  # (particle updates so far, trimmed just before)
     state = {"trimmed": False, "sim": None}
-    tree_class = integrate.Tree
+    tree_class = simulation.Tree
 
     def trim(pad):
         assert pad == 0 and not state["trimmed"], "two trims without a tree build between them"
@@ -38,8 +38,8 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
         state["trimmed"] = False
         return tree_class(*args, **kwargs)
 
-    monkeypatch.setattr(integrate, "_MALLOC_TRIM", trim)
-    monkeypatch.setattr(integrate, "Tree", tree)
+    monkeypatch.setattr(memory, "_MALLOC_TRIM", trim)
+    monkeypatch.setattr(simulation, "Tree", tree)
     gas = setups.make("disc", ["N_gas=400", "R_in_au=5", "seed=3"])
     sim = Simulation(add_dust(gas, "1mm", dust_fraction=0.01), {"time_stepping": stepping})
     state["sim"] = sim
@@ -57,21 +57,21 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
 
 
 def test_release_without_malloc_trim_is_a_no_op(monkeypatch):
-    monkeypatch.setattr(integrate, "_MALLOC_TRIM", None)
-    integrate.release_free_memory()
+    monkeypatch.setattr(memory, "_MALLOC_TRIM", None)
+    memory.release_free_memory()
 
 
-@pytest.mark.skipif(integrate._MALLOC_TRIM is None, reason="the C library has no malloc_trim")
+@pytest.mark.skipif(memory._MALLOC_TRIM is None, reason="the C library has no malloc_trim")
 def test_release_gives_fragmented_free_pages_back():
     """160 MB in 4 KB blocks (below glibc's mmap threshold, above numpy's small-block cache), of which one
     block in 32 is kept: no freed page can go back by shrinking the heap's top, only by malloc_trim."""
-    integrate.release_free_memory()
+    memory.release_free_memory()
     base = _rss_mb()
     blocks = [np.ones(512) for _ in range(40_000)]
     kept = blocks[::32]
     del blocks
     fragmented = _rss_mb()
-    integrate.release_free_memory()
+    memory.release_free_memory()
     trimmed = _rss_mb()
     assert fragmented - base > 120, (base, fragmented)
     assert fragmented - trimmed > 100, (base, fragmented, trimmed)

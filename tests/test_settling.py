@@ -64,7 +64,7 @@ from exact import settling_grain, settling_grain_stiff
 
 from dustsph import setups
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from dustsph.particles import DUST, GAS
 
 N_Z = 30
@@ -82,7 +82,7 @@ def _relaxed_column(n_xy=8, t_relax=4.0, vz_rms_max=1e-3):
     sim = Simulation(snap)
     om = snap.config["setup"]["omega"]
     _evolve(sim, t_relax / om)
-    assert sim.p.vel[:, 2].std() < vz_rms_max * sim.cs[0]  # hydrostatic
+    assert sim.p.vel[:, 2].std() < vz_rms_max * sim.state.cs[0]  # hydrostatic
     s = sim.snapshot(snap.config)
     s.config["physics"]["damping_gas_only"] = True
     s.extra = {}
@@ -113,7 +113,7 @@ class Grains:
 
     def __init__(self, sim, cfg):
         self.sim, self.om, self.H = sim, cfg["omega"], cfg["H"]
-        self.ts0 = sim.s_code * sim.rho_int / (cfg["rho0"] * cfg["H"] * cfg["omega"])  # Epstein, midplane
+        self.ts0 = sim.c.s_code * sim.c.rho_int / (cfg["rho0"] * cfg["H"] * cfg["omega"])  # Epstein, midplane
         self.t0 = sim.time
         d = sim.p.species == DUST
         self.ids = np.sort(sim.p.ids[d])
@@ -131,7 +131,7 @@ class Grains:
         p = sim.p
         d = p.species == DUST
         assert np.array_equal(np.sort(p.ids[d]), self.ids)
-        ts = sim.s_code * sim.rho_int / (sim.rho_gas_at[d] * sim.cs[d])
+        ts = sim.c.s_code * sim.c.rho_int / (sim.state.rho_gas_at[d] * sim.state.cs[d])
         (ze, ve), = settling_grain(self.z0, [t_after / self.om], self.ts0, self.H, self.om)
         return self._by_id(p.pos[d, 2]), self._by_id(p.vel[d, 2]), self._by_id(ts), ze, ve
 
@@ -196,7 +196,7 @@ def test_1cm_one_dust_per_gas_midplane_gas_density(column8):
     _evolve(sim, sim.time + 0.5 * np.pi / om)  # all grains near the midplane
     p = sim.p
     mid = (p.species == GAS) & (np.abs(p.pos[:, 2]) < 0.3 * H)
-    rho = sim.rho_gas_at[mid] / (cfg["rho0"] * np.exp(-0.5 * (p.pos[mid, 2] / H) ** 2))
+    rho = sim.state.rho_gas_at[mid] / (cfg["rho0"] * np.exp(-0.5 * (p.pos[mid, 2] / H) ** 2))
     print("gas density / Gaussian at the midplane crossing: max", rho.max())
     assert np.all(np.abs(rho - 1) < 0.1)
 
@@ -215,7 +215,7 @@ def test_1cm_damped_oscillation():
     _evolve(sim, g.t0 + 0.5 * np.pi / om)
     p = sim.p
     mid = (p.species == GAS) & (np.abs(p.pos[:, 2]) < 0.3 * H)
-    rho = sim.rho_gas_at[mid] / (cfg["rho0"] * np.exp(-0.5 * (p.pos[mid, 2] / H) ** 2))
+    rho = sim.state.rho_gas_at[mid] / (cfg["rho0"] * np.exp(-0.5 * (p.pos[mid, 2] / H) ** 2))
     print(f"gas density / Gaussian within 0.3 H of the midplane at the crossing: "
           f"{rho.min():.3f}-{rho.max():.3f}")
     assert np.all(np.abs(rho - 1) < 0.1), rho.max()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from dustsph import setups
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from exact import isothermal_riemann
 
 
@@ -24,7 +24,7 @@ def test_isothermal_shock_tube(stepping, gradh):
     while sim.time < 0.2 - 1e-12:
         sim.advance(min(sim.timestep(), 0.2 - sim.time))
         if stepping == "block":
-            bins.update(np.unique(sim.bins).tolist())
+            bins.update(np.unique(sim.state.bins).tolist())
     x = sim.p.pos[:, 0]
     sel = np.abs(x) < 0.5
     rho_ex, u_ex = isothermal_riemann(x[sel], sim.time, 1.0, rho_r)

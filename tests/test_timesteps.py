@@ -1,4 +1,4 @@
-"""Per-particle step limits (Simulation.particle_timesteps, one compiled pass) against the formulas written
+"""Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas written
 out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac trace),
 the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that is NaN
 (or not positive) stops the run naming the particle."""
@@ -7,26 +7,26 @@ import pytest
 
 from dustsph import setups
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation, SimulationError
+from dustsph.simulation import Simulation, SimulationError
 from dustsph.particles import GAS
 
 
 def _reference(sim):
     ph, p = sim.phys, sim.p
-    cs = sim.cs
-    dt = ph["courant"] * (p.h / (cs + 0.6 * (ph["zeta"] * cs + ph["av_beta"] * sim.vsig)))
-    amag = np.linalg.norm(sim.acc, axis=1)
+    cs = sim.state.cs
+    dt = ph.courant * (p.h / (cs + 0.6 * (ph.zeta * cs + ph.av_beta * sim.state.vsig)))
+    amag = np.linalg.norm(sim.state.acc, axis=1)
     with np.errstate(divide="ignore"):
-        dt = np.minimum(dt, ph["force_factor"] * np.sqrt(p.h / amag))
-        if sim.has_drag and ph["drag_scheme"] == "explicit":
-            fac = 2.0 if ph["backreaction"] else 1.0
-            dt = np.minimum(dt, ph["explicit_drag_factor"] * 3.0 / (fac * sim.trace))
-    if ph["gravity"] and ph["dt_orbit"] > 0:
+        dt = np.minimum(dt, ph.force_factor * np.sqrt(p.h / amag))
+        if sim.has_drag and ph.drag_scheme == "explicit":
+            fac = 2.0 if ph.backreaction else 1.0
+            dt = np.minimum(dt, ph.explicit_drag_factor * 3.0 / (fac * sim.state.trace))
+    if ph.gravity and ph.dt_orbit > 0:
         r = np.linalg.norm(p.pos, axis=1)
-        perturbed = (p.species == GAS) | (sim.trace > 0)
-        dt = np.where(perturbed, np.minimum(dt, ph["dt_orbit"] * np.sqrt(r**3 / ph["M_star"])), dt)
-    if ph["dt_max"] > 0:
-        dt = np.minimum(dt, ph["dt_max"])
+        perturbed = (p.species == GAS) | (sim.state.trace > 0)
+        dt = np.where(perturbed, np.minimum(dt, ph.dt_orbit * np.sqrt(r**3 / ph.M_star)), dt)
+    if ph.dt_max > 0:
+        dt = np.minimum(dt, ph.dt_max)
     return dt
 
 
@@ -54,7 +54,7 @@ def test_nan_step_limit_names_the_particle():
     gas = setups.make("disc", ["N_gas=500", "R_in_au=5", "seed=3"])
     sim = Simulation(gas, {"time_stepping": "block"})
     sim.advance(min(sim.timestep(), 0.5))
-    sim.vsig[7] = np.nan  # a NaN signal speed, say; the finite checks do not look at it
+    sim.state.vsig[7] = np.nan  # a NaN signal speed, say; the finite checks do not look at it
     with pytest.raises(SimulationError, match=rf"step limit nan of particle id {int(sim.p.ids[7])}"):
         sim.particle_timesteps()
 
@@ -62,7 +62,7 @@ def test_nan_step_limit_names_the_particle():
 @pytest.mark.parametrize("n_active", [300, 4000])  # serial, and in parts scattered in parallel
 def test_wake_bins_against_brute_force(n_active):
     """Saitoh & Makino's wake-up: every j with max over its active neighbours i of (b_i - 1) above its bin."""
-    from dustsph.integrate import wake_bins
+    from dustsph.blocksteps import wake_bins
 
     rng = np.random.default_rng(2)
     n = 6000
@@ -97,11 +97,11 @@ def test_bins_grow_by_one_align_and_refuse_tiny_steps():
     ref = np.maximum(ref, prev - 1)
     while np.any(T % (top >> ref)):
         ref[T % (top >> ref) != 0] += 1
-    got = sim._bins(dt, DT, prev, T)
+    got = sim.blocks.bins_for(dt, DT, prev, T)
     assert np.array_equal(got, ref) and np.array_equal(got, [3, 3, 3, 4, 7, 3, 3, 4])
-    assert np.array_equal(sim._bins(dt[:6], DT), [0, 1, 2, 3, 7, 0])
+    assert np.array_equal(sim.blocks.bins_for(dt[:6], DT), [0, 1, 2, 3, 7, 0])
     with pytest.raises(SimulationError, match=r"needs a step 1e-09 below DT / 2\^30"):
-        sim._bins(np.array([1.0, 1e-9]), DT)
+        sim.blocks.bins_for(np.array([1.0, 1e-9]), DT)
 
 
 @pytest.mark.parametrize("n_x", [8, 18])  # 512 rows: serial check; 5832: parallel count first
@@ -110,22 +110,23 @@ def test_finite_check_names_array_and_particle(n_x, name):
     sim = Simulation(setups.make("box", [f"n_x={n_x}"]), {})
     p = sim.p
     arr = {"position": p.pos, "velocity": p.vel, "smoothing_length": p.h, "density": p.rho,
-           "acceleration": sim.acc}[name]
-    sim._check_finite("test")
+           "acceleration": sim.state.acc}[name]
+    sim.check_finite("test")
     i = p.n - 3
     arr[i] = np.nan
     msg = rf"{name} of particle id {int(p.ids[i])} is not finite after test"
     with pytest.raises(SimulationError, match=msg):
-        sim._check_finite("test")
+        sim.check_finite("test")
     if name not in ("position", "velocity"):  # only the state is checked after a drift
-        sim._check_finite("test", state_only=True)
-    sim._check_finite("test", targets=np.arange(p.n - 3))  # not among the targets
+        sim.check_finite("test", state_only=True)
+    sim.check_finite("test", targets=np.arange(p.n - 3))  # not among the targets
 
 
 def test_small_reductions_match_numpy():
     """The compiled reductions of the substep glue: regime counts per column, the first step limit that is
     not positive (NaN included)."""
-    from dustsph.integrate import _column_sums, _first_not_positive
+    from dustsph.evaluation import _column_sums
+    from dustsph.timestep import _first_not_positive
 
     a = np.random.default_rng(1).integers(0, 5, (777, 3))
     assert np.array_equal(_column_sums(a), a.sum(axis=0))

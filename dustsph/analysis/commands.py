@@ -40,21 +40,11 @@ example:
 """
 
 
-def _positive_int(text):
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 2:
-        raise argparse.ArgumentTypeError(f"{v} must be >= 2")
-    return v
-
-
 def register(subparsers) -> None:
     """Add the ``reduce`` and ``plot`` sub-commands to an argparse sub-parsers object."""
-    from .reduce import GRID_DEFAULTS, R_SPACINGS, TIMES, Z_SPACINGS
+    from .grid import GridSpec
+    from .reduce import TIMES
 
-    d = GRID_DEFAULTS
     p = subparsers.add_parser(
         "reduce",
         help="interpolate the snapshots of one run onto grids and write a netCDF file",
@@ -72,61 +62,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "-o", "--output", required=True, metavar="FILE.nc", help="netCDF file to write (atomically)"
     )
-    g = p.add_argument_group("grids")
-    g.add_argument(
-        "--nR", type=_positive_int, default=d["nR"], help="radii of the (R, z) grid (default %(default)s)"
-    )
-    g.add_argument(
-        "--nz", type=_positive_int, default=d["nz"], help="heights of the (R, z) grid (default %(default)s)"
-    )
-    g.add_argument(
-        "--nxy",
-        type=_positive_int,
-        default=d["nxy"],
-        help="pixels per side of the face-on slice, and along x of the edge-on one (default %(default)s)",
-    )
-    g.add_argument(
-        "--nz-edge",
-        type=_positive_int,
-        default=d["nz_edge"],
-        help="pixels along z of the edge-on slice (default %(default)s)",
-    )
-    g.add_argument(
-        "--nz-vprof",
-        type=_positive_int,
-        default=d["nz_vprof"],
-        help="heights of the vertical profiles (default %(default)s)",
-    )
-    g.add_argument(
-        "--r-spacing", choices=R_SPACINGS, default=d["r_spacing"], help="R spacing (default %(default)s)"
-    )
-    g.add_argument(
-        "--z-spacing",
-        choices=Z_SPACINGS,
-        default=d["z_spacing"],
-        help="z spacing; sinh is finer near the midplane (default %(default)s)",
-    )
-    g.add_argument("--r-min-au", type=float, default=None, help="smallest R [au] (default: the disc's R_in)")
-    g.add_argument("--r-max-au", type=float, default=None, help="largest R [au] (default: the disc's R_out)")
-    g.add_argument("--z-max-au", type=float, default=None, help="largest |z| [au] (default: 3.5 H(R_max))")
-    g.add_argument(
-        "--extent-au",
-        type=float,
-        default=None,
-        help="half width of the slices [au] (default: R_max or the reach of the gas kernels)",
-    )
-    g.add_argument(
-        "--z-edge-max-au",
-        type=float,
-        default=None,
-        help="half height of the edge-on slice [au] (default: the reach of the gas kernels)",
-    )
-    g.add_argument(
-        "--profile-radius-au",
-        type=float,
-        default=d["profile_radius_au"],
-        help="radius of the vertical profiles [au] (default %(default)s, BF05 Fig. 5)",
-    )
+    GridSpec.add_arguments(p.add_argument_group("grids (dustsph.analysis.grid.GridSpec)"))
     p.add_argument(
         "--times",
         choices=TIMES,
@@ -137,7 +73,7 @@ def register(subparsers) -> None:
         "--t-inject-yr",
         type=float,
         default=None,
-        help="dust injection time [yr] (default: the config's t_inject, else the first dust "
+        help="dust injection time [yr] (default: the snapshot's t_inject, else the first dust "
         "snapshot of the run directory)",
     )
     p.set_defaults(func=run_reduce)
@@ -161,26 +97,10 @@ def register(subparsers) -> None:
 
 
 def run_reduce(args) -> int:
+    from .grid import GridSpec
     from .reduce import reduce_snapshots, write_netcdf
 
-    ds = reduce_snapshots(
-        args.snapshots,
-        nR=args.nR,
-        nz=args.nz,
-        nxy=args.nxy,
-        nz_edge=args.nz_edge,
-        nz_vprof=args.nz_vprof,
-        r_spacing=args.r_spacing,
-        z_spacing=args.z_spacing,
-        r_min_au=args.r_min_au,
-        r_max_au=args.r_max_au,
-        z_max_au=args.z_max_au,
-        extent_au=args.extent_au,
-        z_edge_max_au=args.z_edge_max_au,
-        profile_radius_au=args.profile_radius_au,
-        times=args.times,
-        t_inject_yr=args.t_inject_yr,
-    )
+    ds = reduce_snapshots(args.snapshots, GridSpec.from_args(args), times=args.times, t_inject_yr=args.t_inject_yr)
     path = write_netcdf(ds, args.output)
     t = ds["time"].values
     print(

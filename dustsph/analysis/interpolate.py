@@ -2,7 +2,8 @@
 
 References: Price 2007, PASA 24, 159 (SPLASH: slices, column maps, the column-integrated kernel);
 Harris & Tricco 2023, JOSS 8, 5263 (sarracen: ``interpolate_3d_cross``, ``interpolate_3d``).
-The kernel is the M4 cubic spline of :mod:`dustsph.kernel` (support 2h, 3D normalisation 1/(pi h^3)).
+The kernel is that of the run (``kernel``: 'M4' cubic spline, support 2h, the default, or 'M6' quintic,
+support 3h; :mod:`dustsph.kernel`): a reduction interpolates with the kernel the run used.
 
 Every routine returns ``sum_b w_b K_b(target)`` for per-particle weights ``w_b`` (one or more columns):
 
@@ -14,14 +15,14 @@ Every routine returns ``sum_b w_b K_b(target)`` for per-particle weights ``w_b``
 Kernels K:
 
 - points / slices: K = W(|r - r_b|, h_b) evaluated at the target point;
-- column maps: K = (1 / (pi h^2)) F0(q), F0(q) = int w(sqrt(q^2 + t^2)) dt, the line-of-sight integral of W
-  (tabulated once to ~1e-9, interpolated linearly);
+- column maps: K = F0(q) / h^2, F0(q) = int w(sqrt(q^2 + t^2)) dt, the line-of-sight integral of W = w / h^3
+  (tabulated once per kernel to ~1e-9, interpolated linearly);
 - azimuthal averages at (R, z): K = (1/2pi) int_0^2pi W(|r(R, phi, z) - r_b|, h_b) dphi, computed exactly
   for every particle by Gauss-Legendre quadrature in phi over the part of the ring inside the kernel
-  support, split where q = 1 so each piece is smooth (exact to ~1e-8, independent of where the particles
-  sit in phi);
+  support, split at the kernel's break points (q = 1 for M4; 1 and 2 for M6) so each piece is smooth
+  (exact to ~1e-8, independent of where the particles sit in phi);
 - azimuthal column averages at R: the same ring average of the column kernel (surface densities), with
-  its z^2 moment, int z^2 W dz = (z_b^2 F0(q) + h_b^2 F2(q)) / (pi h_b^2), F2(q) = int t^2 w dt.
+  its z^2 moment, int z^2 W dz = (z_b^2 F0(q) + h_b^2 F2(q)) / h_b^2, F2(q) = int t^2 w dt.
 
 Parallelism is gather form only: the targets are grouped in rows, a serial pass lists for every row the
 particles whose support reaches it (in particle order), and ``prange`` runs over rows, each output element
@@ -40,7 +41,7 @@ import numba as nb
 import numpy as np
 from numba import prange
 
-from ..kernel import kernel_w, w_shape
+from ..kernel import C_M6, CNORM, kernel_code, kernel_wk, support, wk
 
 __all__ = [
     "INTERPOLATORS",
@@ -54,57 +55,72 @@ __all__ = [
 ]
 
 # ------------------------------------------------------------------------------------------------------------
-# column-integrated kernel tables F0(q), F2(q) on q in [0, 2]
+# column-integrated kernel tables F0(q), F2(q) on q in [0, support], per kernel
 # ------------------------------------------------------------------------------------------------------------
 _NTAB = 4001
-_QTAB_MAX = 2.0
+_BREAKS = {0: (1.0,), 1: (1.0, 2.0)}  # where the kernels' polynomial pieces meet, below their support
 
 
-def _w_shape_np(q):
+def _kernel(name: str) -> int:
+    """The kernel code of a kernel name ('M4', 'M6'); ValueError naming the choices."""
+    return kernel_code(name)
+
+
+def _w_np(q, kk: int):
+    """The normalised kernel shape w(q) of family kk (W = w / h^3), vectorised (numpy): the formulas of
+    :func:`dustsph.kernel.wk`."""
     q = np.asarray(q, dtype=np.float64)
-    out = np.zeros_like(q)
-    a = q < 1.0
-    out[a] = 1.0 - 1.5 * q[a] ** 2 + 0.75 * q[a] ** 3
-    b = (q >= 1.0) & (q < 2.0)
-    out[b] = 0.25 * (2.0 - q[b]) ** 3
-    return out
+    if kk == 0:
+        return CNORM * np.where(q < 1.0, 1.0 - 1.5 * q**2 + 0.75 * q**3,
+                                np.where(q < 2.0, 0.25 * np.clip(2.0 - q, 0, None) ** 3, 0.0))
+    out = np.clip(3.0 - q, 0, None) ** 5
+    out -= 6.0 * np.clip(2.0 - q, 0, None) ** 5
+    out += 15.0 * np.clip(1.0 - q, 0, None) ** 5
+    return C_M6 * out
 
 
-def _build_column_tables(n: int = _NTAB):
-    """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt, by piecewise Gauss-Legendre."""
-    q = np.linspace(0.0, _QTAB_MAX, n)
+def _build_column_tables(kk: int, n: int = _NTAB):
+    """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt on [0, support], by Gauss-Legendre
+    on the pieces between the kernel's break points."""
+    qmax = support(kk)
+    q = np.linspace(0.0, qmax, n)
     x, wgl = np.polynomial.legendre.leggauss(40)
     f0 = np.zeros(n)
     f2 = np.zeros(n)
     for i, qi in enumerate(q):
-        tmax = math.sqrt(max(4.0 - qi * qi, 0.0))
-        pieces = (
-            [(0.0, math.sqrt(1.0 - qi * qi)), (math.sqrt(1.0 - qi * qi), tmax)] if qi < 1.0 else [(0.0, tmax)]
-        )
-        for a, b in pieces:
-            if b <= a:
-                continue
-            t = a + (b - a) * 0.5 * (x + 1.0)
-            ww = wgl * 0.5 * (b - a)
-            wv = _w_shape_np(np.sqrt(qi * qi + t * t))
-            f0[i] += 2.0 * np.sum(ww * wv)
-            f2[i] += 2.0 * np.sum(ww * t * t * wv)
+        cuts = [math.sqrt(b * b - qi * qi) for b in _BREAKS[kk] + (qmax,) if b > qi]
+        lo = 0.0
+        for hi in cuts:
+            if hi > lo:
+                t = lo + (hi - lo) * 0.5 * (x + 1.0)
+                ww = wgl * 0.5 * (hi - lo)
+                wv = _w_np(np.sqrt(qi * qi + t * t), kk)
+                f0[i] += 2.0 * np.sum(ww * wv)
+                f2[i] += 2.0 * np.sum(ww * t * t * wv)
+            lo = hi
     return f0, f2
 
 
-_F0TAB, _F2TAB = _build_column_tables()
-_DQTAB = _QTAB_MAX / (_NTAB - 1)
+_TABLES: dict = {}
 
 
-def column_kernel(q):
-    """Dimensionless column kernel F0(q): int W dz = F0(R_xy / h) / (pi h^2). Vectorised (numpy)."""
-    return np.interp(np.asarray(q, dtype=np.float64), np.linspace(0.0, _QTAB_MAX, _NTAB), _F0TAB, right=0.0)
+def _tables(kk: int):
+    """(F0, F2, dq) of kernel kk, built on first use."""
+    if kk not in _TABLES:
+        f0, f2 = _build_column_tables(kk)
+        _TABLES[kk] = (f0, f2, support(kk) / (_NTAB - 1))
+    return _TABLES[kk]
+
+
+def column_kernel(q, kernel: str = "M4"):
+    """Dimensionless column kernel F0(q): int W dz = F0(R_xy / h) / h^2. Vectorised (numpy)."""
+    kk = _kernel(kernel)
+    f0, _, _ = _tables(kk)
+    return np.interp(np.asarray(q, dtype=np.float64), np.linspace(0.0, support(kk), _NTAB), f0, right=0.0)
 
 
 @nb.njit(cache=True, inline="always")
 def _tab(tab, q, dq):
-    if q >= 2.0:
-        return 0.0
     x = q / dq
     i = int(x)
     if i >= len(tab) - 1:
@@ -146,14 +162,14 @@ def _row_candidates(rows, coord, reach):
 
 
 @nb.njit(cache=True, inline="always")
-def _gl_piece(s2, rr4, hb, p0, p1, xq, wq):
+def _gl_piece(s2, rr4, hb, p0, p1, xq, wq, kk):
     """int_{p0}^{p1} w(d(phi) / h) dphi by Gauss-Legendre, d^2 = s2 + 4 R R_b sin^2(phi / 2) (no
     cancellation)."""
     s = 0.0
     dp = p1 - p0
     for k in range(len(xq)):
         sh = math.sin(0.5 * (p0 + dp * xq[k]))
-        s += wq[k] * w_shape(math.sqrt(s2 + rr4 * sh * sh) / hb)
+        s += wq[k] * wk(math.sqrt(s2 + rr4 * sh * sh) / hb, kk)
     return s * dp
 
 
@@ -167,42 +183,49 @@ def _half_angle(num, rr4):
 
 
 @nb.njit(cache=True)
-def _ring_w(R, z, Rb, zb, hb, xq, wq):
-    """(1/2pi) int_0^2pi W(|r(R,phi,z) - r_b|, h_b) dphi, exact up to the quadrature (split at q = 1)."""
+def _ring_w(R, z, Rb, zb, hb, xq, wq, kk, rsup):
+    """(1/2pi) int_0^2pi W(|r(R,phi,z) - r_b|, h_b) dphi, exact up to the quadrature (split at the kernel's
+    break points q = 1 and, below the support rsup, q = 2)."""
     dz = z - zb
     dR = R - Rb
     h2 = hb * hb
     s2 = dR * dR + dz * dz  # squared distance at phi = 0 (the closest point of the ring)
-    if s2 >= 4.0 * h2:
+    if s2 >= rsup * rsup * h2:
         return 0.0
     rr4 = 4.0 * R * Rb
     if rr4 <= 1e-14 * (s2 + h2):  # target or particle on the axis: the distance does not depend on phi
-        return kernel_w(math.sqrt(s2), hb)
-    pmax = _half_angle(4.0 * h2 - s2, rr4)
-    if s2 >= h2:  # q > 1 on the whole arc: one smooth piece
-        s = _gl_piece(s2, rr4, hb, 0.0, pmax, xq, wq)
-    else:
-        p1 = _half_angle(h2 - s2, rr4)
+        return kernel_wk(math.sqrt(s2), hb, kk)
+    pmax = _half_angle(rsup * rsup * h2 - s2, rr4)
+    s = 0.0
+    p0 = 0.0
+    for qb in (1.0, 2.0):
+        if qb >= rsup:
+            break
+        if s2 >= qb * qb * h2:  # beyond this break point on the whole arc
+            continue
+        p1 = _half_angle(qb * qb * h2 - s2, rr4)
         if p1 >= pmax:
-            s = _gl_piece(s2, rr4, hb, 0.0, pmax, xq, wq)
-        else:
-            s = _gl_piece(s2, rr4, hb, 0.0, p1, xq, wq) + _gl_piece(s2, rr4, hb, p1, pmax, xq, wq)
-    return s / (math.pi * math.pi * h2 * hb)  # (1/pi) * s * 1/(pi h^3)
+            break
+        if p1 > p0:
+            s += _gl_piece(s2, rr4, hb, p0, p1, xq, wq, kk)
+            p0 = p1
+    s += _gl_piece(s2, rr4, hb, p0, pmax, xq, wq, kk)
+    return s / (math.pi * h2 * hb)  # (1/pi) * s * 1/h^3
 
 
 @nb.njit(cache=True)
-def _ring_col(R, Rb, hb, xq, wq, f0tab, f2tab, dq):
+def _ring_col(R, Rb, hb, xq, wq, f0tab, f2tab, dq, rsup):
     """Ring averages (1/2pi) int dphi of F0(q) and F2(q) (q in the plane); returns (avg F0, avg F2)."""
     dR = R - Rb
     s2 = dR * dR
     h2 = hb * hb
-    if s2 >= 4.0 * h2:
+    if s2 >= rsup * rsup * h2:
         return 0.0, 0.0
     rr4 = 4.0 * R * Rb
     if rr4 <= 1e-14 * (s2 + h2):
         q = math.sqrt(s2) / hb
         return _tab(f0tab, q, dq), _tab(f2tab, q, dq)
-    pmax = _half_angle(4.0 * h2 - s2, rr4)
+    pmax = _half_angle(rsup * rsup * h2 - s2, rr4)
     s0 = 0.0
     sz = 0.0
     for k in range(len(xq)):
@@ -214,7 +237,7 @@ def _ring_col(R, Rb, hb, xq, wq, f0tab, f2tab, dq):
 
 
 @nb.njit(parallel=True, cache=True)
-def _azimuthal_average(Rg, zg, Rb, zb, hb, weights, xq, wq, offsets, cand):
+def _azimuthal_average(Rg, zg, Rb, zb, hb, weights, xq, wq, offsets, cand, kk, rsup):
     nR = len(Rg)
     nz = len(zg)
     nw = weights.shape[1]
@@ -225,20 +248,20 @@ def _azimuthal_average(Rg, zg, Rb, zb, hb, weights, xq, wq, offsets, cand):
             b = cand[c]
             h = hb[b]
             dR = R - Rb[b]
-            lim = 4.0 * h * h - dR * dR
+            lim = rsup * rsup * h * h - dR * dR
             for j in range(nz):
                 dz = zg[j] - zb[b]
                 if dz * dz >= lim:
                     continue
-                wk = _ring_w(R, zg[j], Rb[b], zb[b], h, xq, wq)
-                if wk != 0.0:
+                kw = _ring_w(R, zg[j], Rb[b], zb[b], h, xq, wq, kk, rsup)
+                if kw != 0.0:
                     for k in range(nw):
-                        out[i, j, k] += wk * weights[b, k]
+                        out[i, j, k] += kw * weights[b, k]
     return out
 
 
 @nb.njit(parallel=True, cache=True)
-def _azimuthal_column(Rg, Rb, zb, hb, weights, xq, wq, offsets, cand, f0tab, f2tab, dq):
+def _azimuthal_column(Rg, Rb, zb, hb, weights, xq, wq, offsets, cand, f0tab, f2tab, dq, rsup):
     nR = len(Rg)
     nw = weights.shape[1]
     out0 = np.zeros((nR, nw))
@@ -248,10 +271,10 @@ def _azimuthal_column(Rg, Rb, zb, hb, weights, xq, wq, offsets, cand, f0tab, f2t
         for c in range(offsets[i], offsets[i + 1]):
             b = cand[c]
             h = hb[b]
-            a0, a2 = _ring_col(R, Rb[b], h, xq, wq, f0tab, f2tab, dq)
+            a0, a2 = _ring_col(R, Rb[b], h, xq, wq, f0tab, f2tab, dq, rsup)
             if a0 == 0.0 and a2 == 0.0:
                 continue
-            inv = 1.0 / (math.pi * h * h)
+            inv = 1.0 / (h * h)
             k0 = a0 * inv
             k2 = (zb[b] * zb[b] * a0 + h * h * a2) * inv
             for k in range(nw):
@@ -261,7 +284,7 @@ def _azimuthal_column(Rg, Rb, zb, hb, weights, xq, wq, offsets, cand, f0tab, f2t
 
 
 @nb.njit(parallel=True, cache=True)
-def _plane_map(ga, gb, c0, pa, pb, pc, hb, weights, offsets, cand, column, f0tab, dq):
+def _plane_map(ga, gb, c0, pa, pb, pc, hb, weights, offsets, cand, column, f0tab, dq, kk, rsup):
     """Slice (column=False: W at (a, b, c0)) or column map (column=True: integral of W along c)."""
     na = len(ga)
     nbr = len(gb)
@@ -276,7 +299,7 @@ def _plane_map(ga, gb, c0, pa, pb, pc, hb, weights, offsets, cand, column, f0tab
             if not column:
                 dc = c0 - pc[b]
                 s2 += dc * dc
-            r2max = 4.0 * h * h
+            r2max = rsup * rsup * h * h
             if s2 >= r2max:
                 continue
             reach = math.sqrt(r2max - s2)
@@ -288,23 +311,23 @@ def _plane_map(ga, gb, c0, pa, pb, pc, hb, weights, offsets, cand, column, f0tab
                 if d2 >= r2max:
                     continue
                 if column:
-                    wk = _tab(f0tab, math.sqrt(d2) / h, dq) / (math.pi * h * h)
+                    kw = _tab(f0tab, math.sqrt(d2) / h, dq) / (h * h)
                 else:
-                    wk = kernel_w(math.sqrt(d2), h)
+                    kw = kernel_wk(math.sqrt(d2), h, kk)
                 for k in range(nw):
-                    out[i, j, k] += wk * weights[b, k]
+                    out[i, j, k] += kw * weights[b, k]
     return out
 
 
 @nb.njit(parallel=True, cache=True)
-def _points(tx, ty, tz, px_sorted, order, py, pz, hb, hmax, weights):
-    """Gather at arbitrary points; particles sorted by x, scanned within 2 h_max in x."""
+def _points(tx, ty, tz, px_sorted, order, py, pz, hb, hmax, weights, kk, rsup):
+    """Gather at arbitrary points; particles sorted by x, scanned within rsup h_max in x."""
     npt = len(tx)
     nw = weights.shape[1]
     out = np.zeros((npt, nw))
     for t in prange(npt):
-        i0 = np.searchsorted(px_sorted, tx[t] - 2.0 * hmax)
-        i1 = np.searchsorted(px_sorted, tx[t] + 2.0 * hmax, side="right")
+        i0 = np.searchsorted(px_sorted, tx[t] - rsup * hmax)
+        i1 = np.searchsorted(px_sorted, tx[t] + rsup * hmax, side="right")
         for s in range(i0, i1):
             b = order[s]
             h = hb[b]
@@ -312,10 +335,10 @@ def _points(tx, ty, tz, px_sorted, order, py, pz, hb, hmax, weights):
             dy = ty[t] - py[b]
             dz = tz[t] - pz[b]
             d2 = dx * dx + dy * dy + dz * dz
-            if d2 < 4.0 * h * h:
-                wk = kernel_w(math.sqrt(d2), h)
+            if d2 < rsup * rsup * h * h:
+                kw = kernel_wk(math.sqrt(d2), h, kk)
                 for k in range(nw):
-                    out[t, k] += wk * weights[b, k]
+                    out[t, k] += kw * weights[b, k]
     return out
 
 
@@ -355,7 +378,7 @@ def _grid(values, name):
     return g
 
 
-def azimuthal_average(pos, h, weights, R, z, n_quad: int = 8):
+def azimuthal_average(pos, h, weights, R, z, n_quad: int = 8, kernel: str = "M4"):
     """Azimuthal averages <sum_b w_b W_b>_phi on the tensor grid (R, z).
 
     Parameters
@@ -366,6 +389,7 @@ def azimuthal_average(pos, h, weights, R, z, n_quad: int = 8):
     R : (nR,) strictly increasing cylindrical radii (>= 0).
     z : (nz,) strictly increasing heights.
     n_quad : Gauss-Legendre nodes per smooth piece of the phi integral (8 gives ~1e-8 relative accuracy).
+    kernel : the SPH kernel of the run, 'M4' or 'M6'.
 
     Returns
     -------
@@ -376,15 +400,17 @@ def azimuthal_average(pos, h, weights, R, z, n_quad: int = 8):
     zg = _grid(z, "z")
     if Rg[0] < 0:
         raise ValueError("R must be >= 0")
+    kk = _kernel(kernel)
+    rsup = support(kk)
     Rb = np.ascontiguousarray(np.hypot(pos[:, 0], pos[:, 1]))
     zb = np.ascontiguousarray(pos[:, 2])
-    offsets, cand = _row_candidates(Rg, Rb, 2.0 * h)
+    offsets, cand = _row_candidates(Rg, Rb, rsup * h)
     xq, wq = _gauss_unit(n_quad)
-    out = _azimuthal_average(Rg, zg, Rb, zb, h, w, xq, wq, offsets, cand)
+    out = _azimuthal_average(Rg, zg, Rb, zb, h, w, xq, wq, offsets, cand, kk, rsup)
     return out[..., 0] if squeeze else out
 
 
-def azimuthal_column(pos, h, weights, R, n_quad: int = 16):
+def azimuthal_column(pos, h, weights, R, n_quad: int = 16, kernel: str = "M4"):
     """Azimuthally averaged column integrals at radii R: <int sum_b w_b W_b dz>_phi and its z^2 moment.
 
     Returns
@@ -396,11 +422,14 @@ def azimuthal_column(pos, h, weights, R, n_quad: int = 16):
     Rg = _grid(R, "R")
     if Rg[0] < 0:
         raise ValueError("R must be >= 0")
+    kk = _kernel(kernel)
+    rsup = support(kk)
+    f0, f2, dq = _tables(kk)
     Rb = np.ascontiguousarray(np.hypot(pos[:, 0], pos[:, 1]))
     zb = np.ascontiguousarray(pos[:, 2])
-    offsets, cand = _row_candidates(Rg, Rb, 2.0 * h)
+    offsets, cand = _row_candidates(Rg, Rb, rsup * h)
     xq, wq = _gauss_unit(n_quad)
-    c0, c2 = _azimuthal_column(Rg, Rb, zb, h, w, xq, wq, offsets, cand, _F0TAB, _F2TAB, _DQTAB)
+    c0, c2 = _azimuthal_column(Rg, Rb, zb, h, w, xq, wq, offsets, cand, f0, f2, dq, rsup)
     return (c0[:, 0], c2[:, 0]) if squeeze else (c0, c2)
 
 
@@ -414,7 +443,7 @@ def _axes(axes):
         raise ValueError(f"axes {axes!r} unknown; allowed: {', '.join(_AXES)}") from None
 
 
-def slice_map(pos, h, weights, a, b, axes: str = "xy", offset: float = 0.0):
+def slice_map(pos, h, weights, a, b, axes: str = "xy", offset: float = 0.0, kernel: str = "M4"):
     """Cross-section: sum_b w_b W at the points (a_i, b_j) of a plane at ``offset`` along the third axis.
 
     ``axes='xy'`` gives a face-on slice at z = offset, ``'xz'`` an edge-on slice at y = offset.
@@ -425,12 +454,14 @@ def slice_map(pos, h, weights, a, b, axes: str = "xy", offset: float = 0.0):
     ga = _grid(a, "a")
     gb = _grid(b, "b")
     pa, pb, pc = (np.ascontiguousarray(pos[:, i]) for i in (ia, ib, ic))
-    offsets, cand = _row_candidates(gb, pb, 2.0 * h)
-    out = _plane_map(ga, gb, float(offset), pa, pb, pc, h, w, offsets, cand, False, _F0TAB, _DQTAB)
+    kk = _kernel(kernel)
+    f0, _, dq = _tables(kk)
+    offsets, cand = _row_candidates(gb, pb, support(kk) * h)
+    out = _plane_map(ga, gb, float(offset), pa, pb, pc, h, w, offsets, cand, False, f0, dq, kk, support(kk))
     return out[..., 0] if squeeze else out
 
 
-def column_map(pos, h, weights, a, b, axes: str = "xy"):
+def column_map(pos, h, weights, a, b, axes: str = "xy", kernel: str = "M4"):
     """Column (projected) map: sum_b w_b int W dc along the third axis, at points (a_i, b_j).
 
     With ``weights = m`` and ``axes='xy'`` this is the face-on surface density. Returns (na, nb[, k]).
@@ -440,15 +471,18 @@ def column_map(pos, h, weights, a, b, axes: str = "xy"):
     ga = _grid(a, "a")
     gb = _grid(b, "b")
     pa, pb, pc = (np.ascontiguousarray(pos[:, i]) for i in (ia, ib, ic))
-    offsets, cand = _row_candidates(gb, pb, 2.0 * h)
-    out = _plane_map(ga, gb, 0.0, pa, pb, pc, h, w, offsets, cand, True, _F0TAB, _DQTAB)
+    kk = _kernel(kernel)
+    f0, _, dq = _tables(kk)
+    offsets, cand = _row_candidates(gb, pb, support(kk) * h)
+    out = _plane_map(ga, gb, 0.0, pa, pb, pc, h, w, offsets, cand, True, f0, dq, kk, support(kk))
     return out[..., 0] if squeeze else out
 
 
-def interpolate_points(pos, h, weights, points):
+def interpolate_points(pos, h, weights, points, kernel: str = "M4"):
     """sum_b w_b W(|r - r_b|, h_b) at arbitrary points (M, 3). Returns (M,) or (M, k)."""
     pos, h, w, squeeze = _prep(pos, h, weights)
     pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    kk = _kernel(kernel)
     if len(pos) == 0:
         out = np.zeros((len(pts), w.shape[1]))
     else:
@@ -465,6 +499,8 @@ def interpolate_points(pos, h, weights, points):
             h,
             float(h.max()),
             w,
+            kk,
+            support(kk),
         )
     return out[:, 0] if squeeze else out
 

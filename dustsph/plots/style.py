@@ -9,12 +9,13 @@ pyplot or the user's matplotlib state.
 from __future__ import annotations
 
 import contextlib
-import os
 from pathlib import Path
 
 import matplotlib as mpl
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+
+from ..atomic import atomic_path
 
 STYLE = {
     "font.size": 9.0,
@@ -85,14 +86,8 @@ def save_figure(fig: Figure, out, formats=FORMATS) -> list[Path]:
     paths = output_paths(out, formats)
     with figure_style():
         for path in paths:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
-            try:
+            with atomic_path(path, suffix=path.suffix) as tmp:
                 fig.savefig(tmp, format=path.suffix[1:])
-                os.replace(tmp, path)
-            finally:
-                if tmp.exists():
-                    tmp.unlink()
     return paths
 
 

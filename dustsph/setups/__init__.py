@@ -1,10 +1,13 @@
-"""Problem set-ups. One contract for all (DESIGN.md): each module defines ``PARAMS`` ({name: (default,
-description with unit)}), ``PHYSICS`` (physics defaults the problem needs) and ``build(params, physics) ->
-Snapshot``. :func:`make` resolves ``--set`` overrides, validates and builds.
+"""Problem set-ups. One contract for all (DESIGN.md): each module defines ``Params`` (a parameter table,
+:mod:`dustsph.params`: defaults, units, ranges and cross-checks), ``PHYSICS`` (the physics defaults the
+problem needs) and ``build(params, physics) -> Snapshot`` (``params``: the checked values as a dict).
+:func:`make` resolves ``--set`` overrides, validates and builds.
 """
 from __future__ import annotations
 
 import importlib
+
+import numpy as np
 
 from ..config import apply_settings, check_physics, default_physics
 
@@ -20,32 +23,19 @@ def get(problem: str):
 def make(problem: str, settings: list[str] | None = None):
     """Build the initial conditions of ``problem`` with ``key=value`` overrides; returns a Snapshot."""
     mod = get(problem)
-    params = {k: v[0] for k, v in mod.PARAMS.items()}
+    values: dict = {}
     physics = default_physics()
     physics.update(getattr(mod, "PHYSICS", {}))
-    apply_settings(settings or [], mod.PARAMS, params, physics)
-    if hasattr(mod, "check"):
-        mod.check(params)
+    apply_settings(settings or [], mod.Params, values, physics)
+    params = mod.Params.from_dict(values).to_dict()
     snap = mod.build(params, physics)
     check_physics(snap.config["physics"])
     snap.particles.validate()
     return snap
 
 
-def require(p: dict, positive=(), at_least: dict | None = None) -> None:
-    """Raise ValueError naming the first parameter that is not > 0 (``positive``) or below its minimum."""
-    for k, n in (at_least or {}).items():
-        if p[k] < n:
-            raise ValueError(f"{k}={p[k]} must be >= {n}")
-    for k in positive:
-        if not p[k] > 0:
-            raise ValueError(f"{k}={p[k]} must be > 0")
-
-
 def two_fluid(gas_pos, dust_pos, vel, m_gas: float, m_dust: float, h: float):
     """Particles of a gas-dust mixture: gas first, then dust, equal masses per species, one h guess."""
-    import numpy as np
-
     from ..particles import DUST, GAS, Particles
 
     ng, nd = len(gas_pos), len(dust_pos)
@@ -56,8 +46,6 @@ def two_fluid(gas_pos, dust_pos, vel, m_gas: float, m_dust: float, h: float):
 
 def lattice(nx: int, ny: int, nz: int, dx: float, dy: float, dz: float, origin=(0.0, 0.0, 0.0)):
     """Cubic lattice of nx*ny*nz points (cell centres), as an (N,3) array."""
-    import numpy as np
-
     x = origin[0] + (np.arange(nx) + 0.5) * dx
     y = origin[1] + (np.arange(ny) + 0.5) * dy
     z = origin[2] + (np.arange(nz) + 0.5) * dz

@@ -3,24 +3,26 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from ..io import Snapshot
+from ..params import Table, param
 from ..particles import GAS, Particles
-from . import lattice, require
+from . import lattice
 
-PARAMS = {
-    "n_x": (16, "particles along each side [-]"),
-    "L": (1.0, "box side [code length]"),
-    "rho": (1.0, "density [code density]"),
-    "cs": (1.0, "isothermal sound speed [code velocity]"),
-    "jitter": (0.0, "random displacement as a fraction of the spacing [-]"),
-    "random": (False, "uniform random positions instead of a lattice"),
-    "seed": (1, "random seed [-]"),
-}
+
+@dataclass(frozen=True)
+class Params(Table):
+    n_x: int = param(16, "particles along each side", ge=4)
+    L: float = param(1.0, "box side", unit="code length", gt=0)
+    rho: float = param(1.0, "density", unit="code density", gt=0)
+    cs: float = param(1.0, "isothermal sound speed", unit="code velocity", gt=0)
+    jitter: float = param(0.0, "random displacement as a fraction of the spacing", ge=0)
+    random: bool = param(False, "uniform random positions instead of a lattice")
+    seed: int = param(1, "random seed", ge=0)
+
+
 PHYSICS = {"eos": "isothermal"}
-
-
-def check(p):
-    require(p, ("L", "rho", "cs"), {"n_x": 4})
 
 
 def build(p, physics):

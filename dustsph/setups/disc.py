@@ -17,47 +17,56 @@ unswitched beta adds.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import units
 from ..io import Snapshot
-from . import require
+from ..params import Table, param
 from ..particles import GAS, Particles
 
-PARAMS = {
-    "N_gas": (25000, "number of gas particles [-]"),
-    "M_gas": (0.0099, "gas disc mass [M_sun]"),
-    "M_star": (1.0, "star mass [M_sun]"),
-    "R_in_au": (0.5, "inner radius [au]"),
-    "R_out_au": (300.0, "outer radius [au]"),
-    "p": (1.5, "surface density index, Sigma ~ R^-p [-]"),
-    "q": (0.375, "sound speed index, c_s ~ R^-q (T ~ R^-2q) [-]"),
-    "H_over_R": (0.05, "aspect ratio H/R at R0 [-]"),
-    "R0_au": (100.0, "reference radius [au]"),
-    "r_acc_au": (0.4, "accretion radius of the star [au]"),
-    "r_escape_au": (3000.0, "particles beyond this radius are removed and counted as escaped [au]"),
-    "zeta": (0.1, "artificial viscosity parameter zeta (BF05) [-]"),
-    "av_beta": (1.0, "quadratic viscosity beta on approaching pairs, damps particle noise (BF05: 0) [-]"),
-    "av_switch": ("balsara", "switch on the beta term: 'balsara' (off in smooth shear) or 'none' [-]"),
-    "pressure_corrected": (False, "start with pressure-corrected instead of Keplerian rotation"),
-    "seed": (42, "random seed [-]"),
-}
+
+@dataclass(frozen=True)
+class Params(Table):
+    """The disc's parameters; the study's ``disc:`` block is this table (workflow schema and checks)."""
+
+    N_gas: int = param(25000, "number of gas particles (BF05: ~25 000 low, ~160 000 high resolution)", ge=10,
+                       le=100_000_000)
+    M_gas: float = param(0.0099, "gas disc mass (BF05: 0.0099)", unit="M_sun", gt=0, le=1)
+    M_star: float = param(1.0, "star mass", unit="M_sun", gt=0)
+    R_in_au: float = param(0.5, "inner radius (BF05: 0.5); must be smaller than R_out_au", unit="au", gt=0)
+    R_out_au: float = param(300.0, "outer radius (BF05: 300)", unit="au", gt=0, le=100_000)
+    p: float = param(1.5, "surface density index, Sigma ~ R^-p (BF05: 3/2)", ge=0, lt=2)
+    q: float = param(0.375, "sound speed index, c_s ~ R^-q, T ~ R^-2q (BF05: 3/8)", ge=0, le=2)
+    H_over_R: float = param(0.05, "aspect ratio H/R at R0_au (not in our copy of BF05; PHYSICS.md section 1)",
+                            gt=0, le=1)
+    R0_au: float = param(100.0, "reference radius of the power laws (BF05: 100)", unit="au", gt=0)
+    r_acc_au: float = param(0.4, "accretion radius of the star (BF05: 0.4); must be smaller than R_in_au",
+                            unit="au", gt=0)
+    r_escape_au: float = param(3000.0, "particles beyond this radius are removed and counted as escaped; 0 = "
+                               "never; must exceed R_out_au", unit="au", ge=0)
+    zeta: float = param(0.1, "artificial viscosity parameter zeta (BF05's name for alpha)", ge=0, le=10)
+    av_beta: float = param(1.0, "quadratic viscosity beta on approaching pairs, damps the particle noise",
+                           ge=0, le=10, bf05=0)
+    av_switch: str = param("balsara", "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' "
+                           "(beta everywhere)", choices=("balsara", "none"))
+    pressure_corrected: bool = param(False, "start with pressure-corrected instead of Keplerian rotation",
+                                     bf05=False)
+    seed: int = param(42, "random seed of the particle placement", ge=0)
+
+    def check(self, where: str = "") -> None:
+        w = where
+        if not self.R_in_au < self.R_out_au:
+            raise ValueError(f"{w}R_in_au = {self.R_in_au:g} must be smaller than {w}R_out_au = {self.R_out_au:g}")
+        if not self.r_acc_au < self.R_in_au:
+            raise ValueError(f"{w}r_acc_au = {self.r_acc_au:g} must be smaller than {w}R_in_au = {self.R_in_au:g}")
+        if self.r_escape_au and self.r_escape_au <= self.R_out_au:
+            raise ValueError(f"{w}r_escape_au = {self.r_escape_au:g} must exceed {w}R_out_au = "
+                             f"{self.R_out_au:g} (or be 0)")
+
+
 PHYSICS = {"eos": "power-law", "gravity": True}
-
-
-def check(p):
-    require(p, ("M_gas", "M_star", "R_in_au", "R_out_au", "H_over_R", "R0_au", "r_acc_au"), {"N_gas": 10})
-    if not p["R_in_au"] < p["R_out_au"]:
-        raise ValueError(f"R_in_au={p['R_in_au']} must be smaller than R_out_au={p['R_out_au']}")
-    if not p["r_acc_au"] < p["R_in_au"]:
-        raise ValueError(f"r_acc_au={p['r_acc_au']} must be smaller than R_in_au={p['R_in_au']}")
-    if p["p"] >= 2 or p["p"] < 0:
-        raise ValueError(f"p={p['p']} must be in [0, 2)")
-    if p["q"] < 0:
-        raise ValueError(f"q={p['q']} must be >= 0")
-    if p["r_escape_au"] and p["r_escape_au"] <= p["R_out_au"]:
-        raise ValueError(f"r_escape_au={p['r_escape_au']} must exceed R_out_au={p['R_out_au']} (or be 0)")
 
 
 def sigma0(M_gas, R_in, R_out, R0, p):

@@ -5,25 +5,27 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from ..io import Snapshot
-from . import lattice, require, two_fluid
+from ..params import Table, param
+from . import lattice, two_fluid
 
-PARAMS = {
-    "n_x": (8, "particles of each species along x (and y, z) [-]"),
-    "L": (1.0, "box side [code length]"),
-    "rho_gas": (1.0, "gas density [code density]"),
-    "dust_to_gas": (1.0, "dust-to-gas density ratio [-]"),
-    "K": (1.0, "drag coefficient (drag_mode constant-K) [code density / code time]"),
-    "cs": (1.0, "isothermal sound speed [code velocity]"),
-    "vg0": (0.0, "initial gas velocity along x [code velocity]"),
-    "vd0": (1.0, "initial dust velocity along x [code velocity]"),
-    "dust_offset": (0.5, "shift of the dust lattice in units of the spacing [-]"),
-}
+
+@dataclass(frozen=True)
+class Params(Table):
+    n_x: int = param(8, "particles of each species along x (and y, z)", ge=4)
+    L: float = param(1.0, "box side", unit="code length", gt=0)
+    rho_gas: float = param(1.0, "gas density", unit="code density", gt=0)
+    dust_to_gas: float = param(1.0, "dust-to-gas density ratio", gt=0)
+    K: float = param(1.0, "drag coefficient (drag_mode constant-K)", unit="code density / code time", gt=0)
+    cs: float = param(1.0, "isothermal sound speed", unit="code velocity", gt=0)
+    vg0: float = param(0.0, "initial gas velocity along x", unit="code velocity")
+    vd0: float = param(1.0, "initial dust velocity along x", unit="code velocity")
+    dust_offset: float = param(0.5, "shift of the dust lattice in units of the spacing")
+
+
 PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_pairs": False}
-
-
-def check(p):
-    require(p, ("L", "rho_gas", "dust_to_gas", "K", "cs"), {"n_x": 4})
 
 
 def build(p, physics):

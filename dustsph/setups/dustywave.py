@@ -10,28 +10,31 @@ import math
 
 import numpy as np
 
-from ..io import Snapshot
-from . import lattice, require, two_fluid
+from dataclasses import dataclass
 
-PARAMS = {
-    "n_x": (64, "particles of each species per wavelength [-]"),
-    "n_yz": (8, "particles across the slab [-] (the M6 support 3h must stay below half the slab width)"),
-    "wavelength": (1.0, "wavelength = slab length [code length]"),
-    "rho_gas": (1.0, "gas density [code density]"),
-    "dust_to_gas": (1.0, "dust-to-gas ratio [-]"),
-    "K": (1.0, "drag coefficient (drag_mode constant-K) [code density / code time]"),
-    "cs": (1.0, "isothermal sound speed [code velocity]"),
-    "amplitude": (1e-4, "relative amplitude A of the density and velocity (in c_s) perturbations [-]"),
-}
+from ..io import Snapshot
+from ..params import Table, param
+from . import lattice, two_fluid
+
+
+@dataclass(frozen=True)
+class Params(Table):
+    n_x: int = param(64, "particles of each species per wavelength", ge=4)
+    n_yz: int = param(8, "particles across the slab (the M6 support 3h must stay below half the slab width)",
+                      ge=4)
+    wavelength: float = param(1.0, "wavelength = slab length", unit="code length", gt=0)
+    rho_gas: float = param(1.0, "gas density", unit="code density", gt=0)
+    dust_to_gas: float = param(1.0, "dust-to-gas ratio", gt=0)
+    K: float = param(1.0, "drag coefficient (drag_mode constant-K)", unit="code density / code time", gt=0)
+    cs: float = param(1.0, "isothermal sound speed", unit="code velocity", gt=0)
+    amplitude: float = param(1e-4, "relative amplitude A of the density and velocity (in c_s) perturbations",
+                             gt=0)
+
 # M6 with hfact 1.3 (h/dx ~ 1 per species): on the displaced lattice the M4 pressure force is off by 3-30 %
 # depending on h/dx, M6 by < 1 % (tests/test_kernel.py); gas L1 error after one period at 64/lambda, K = 1:
 # M4 hfact 1.2: 42 %, M6 hfact 1.3: 0.2 %.
 PHYSICS = {"eos": "isothermal", "drag_mode": "constant-K", "zeta": 0.0, "av_all_pairs": False, "kernel": "M6",
            "hfact": 1.3, "backreaction": True}
-
-
-def check(p):
-    require(p, ("wavelength", "rho_gas", "dust_to_gas", "K", "cs", "amplitude"), {"n_x": 4, "n_yz": 4})
 
 
 def build(p, physics):

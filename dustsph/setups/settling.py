@@ -21,30 +21,30 @@ import math
 import numpy as np
 
 from .. import units
+from dataclasses import dataclass
+
 from ..io import Snapshot
-from . import require
+from ..params import Table, param
 from ..particles import DUST, GAS, Particles
 from .disc import sigma0
 
-PARAMS = {
-    "R0_au": (100.0, "radius of the column [au]"),
-    "H_over_R": (0.05, "aspect ratio H/R [-]"),
-    "M_star": (1.0, "star mass [M_sun]"),
-    "rho0_gcc": (0.0, "midplane gas density [g/cm^3]; 0 = that of the BF05 disc at R0"),
-    "grain_size_cm": (0.01, "grain radius [cm]; 0 = gas only"),
-    "grain_density_gcc": (1.0, "intrinsic grain density [g/cm^3]"),
-    "dust_to_gas": (0.01, "dust-to-gas mass ratio [-]"),
-    "n_z": (30, "gas layers across the column [-]"),
-    "n_xy": (6, "particles per side of a layer [-]"),
-    "z_max_H": (3.0, "column half-height in units of H [-]"),
-    "zeta": (0.1, "artificial viscosity parameter [-]"),
-}
+
+@dataclass(frozen=True)
+class Params(Table):
+    R0_au: float = param(100.0, "radius of the column", unit="au", gt=0)
+    H_over_R: float = param(0.05, "aspect ratio H/R", gt=0)
+    M_star: float = param(1.0, "star mass", unit="M_sun", gt=0)
+    rho0_gcc: float = param(0.0, "midplane gas density; 0 = that of the BF05 disc at R0", unit="g/cm^3", ge=0)
+    grain_size_cm: float = param(0.01, "grain radius; 0 = gas only", unit="cm", ge=0)
+    grain_density_gcc: float = param(1.0, "intrinsic grain density", unit="g/cm^3", gt=0)
+    dust_to_gas: float = param(0.01, "dust-to-gas mass ratio", gt=0)
+    n_z: int = param(30, "gas layers across the column", ge=8)
+    n_xy: int = param(6, "particles per side of a layer", ge=4)
+    z_max_H: float = param(3.0, "column half-height in units of H", gt=0)
+    zeta: float = param(0.1, "artificial viscosity parameter", ge=0)
+
+
 PHYSICS = {"eos": "isothermal", "drag_mode": "physical", "av_all_pairs": False}
-
-
-def check(p):
-    require(p, ("R0_au", "H_over_R", "M_star", "grain_density_gcc", "dust_to_gas", "z_max_H"),
-            {"n_z": 8, "n_xy": 4, "grain_size_cm": 0.0, "rho0_gcc": 0.0})
 
 
 def build(p, physics):
@@ -80,6 +80,5 @@ def build(p, physics):
     physics.update(grain_size_cm=p["grain_size_cm"], grain_density_gcc=p["grain_density_gcc"])
     dust = Particles(g.copy(), np.zeros((N, 3)), m * p["dust_to_gas"], h.copy(),
                      np.full(N, DUST, np.int8), N + np.arange(N))
-    cfg["t_inject"] = 0.0
     return Snapshot(Particles.concatenate([gas, dust]), config=cfg, grain_size_cm=p["grain_size_cm"],
-                    grain_density_gcc=p["grain_density_gcc"])
+                    grain_density_gcc=p["grain_density_gcc"], t_inject=0.0)

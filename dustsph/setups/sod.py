@@ -7,25 +7,27 @@ from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from ..io import Snapshot
+from ..params import Table, param
 from ..particles import GAS, Particles
-from . import lattice, require
+from . import lattice
 
-PARAMS = {
-    "n_x": (200, "particles along x in the left half [-]"),
-    "n_yz": (8, "particles across the tube (left state) [-]"),
-    "L": (1.0, "half-length of the tube [code length]"),
-    "rho_L": (1.0, "left density [code density]"),
-    "rho_R": (0.25, "right density [code density]"),
-    "v_L": (0.0, "left velocity [code velocity]"),
-    "v_R": (0.0, "right velocity [code velocity]"),
-    "cs": (1.0, "isothermal sound speed [code velocity]"),
-}
+
+@dataclass(frozen=True)
+class Params(Table):
+    n_x: int = param(200, "particles along x in the left half", ge=4)
+    n_yz: int = param(8, "particles across the tube (left state)", ge=4)
+    L: float = param(1.0, "half-length of the tube", unit="code length", gt=0)
+    rho_L: float = param(1.0, "left density", unit="code density", gt=0)
+    rho_R: float = param(0.25, "right density", unit="code density", gt=0)
+    v_L: float = param(0.0, "left velocity", unit="code velocity")
+    v_R: float = param(0.0, "right velocity", unit="code velocity")
+    cs: float = param(1.0, "isothermal sound speed", unit="code velocity", gt=0)
+
+
 PHYSICS = {"eos": "isothermal", "zeta": 1.0, "av_beta": 2.0, "av_all_pairs": False}
-
-
-def check(p):
-    require(p, ("L", "rho_L", "rho_R", "cs"), {"n_x": 4, "n_yz": 4})
 
 
 def build(p, physics):

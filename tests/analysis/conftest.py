@@ -51,7 +51,7 @@ class AnalyticDisc:
             return self.hfact * (self.m[0] / self.rho(R, 0.0 * np.asarray(R))) ** (1.0 / 3.0)
 
 
-def disc_config(grain="1mm", hr0=0.05, R_in_au=10.0, R_out_au=300.0, t_inject=None):
+def disc_config(grain="1mm", hr0=0.05, R_in_au=10.0, R_out_au=300.0):
     """A run config following the disc set-up conventions (code units in 'physics')."""
     cfg = {
         "physics": {"eos": "power-law", "cs0": hr0 * 1.0, "q": 0.375, "R0": 1.0, "M_star": 1.0},
@@ -67,8 +67,6 @@ def disc_config(grain="1mm", hr0=0.05, R_in_au=10.0, R_out_au=300.0, t_inject=No
         "dust": {"grain_size": grain},
         "run": {},
     }
-    if t_inject is not None:
-        cfg["run"]["t_inject"] = t_inject
     return cfg
 
 
@@ -123,7 +121,8 @@ def make_disc_snapshot(
     snap = Snapshot(
         Particles.concatenate(parts),
         time=time,
-        config=disc_config(grain, hr0=hr0, t_inject=t_inject),
+        config=disc_config(grain, hr0=hr0),
+        t_inject=t_inject,
         accreted_mass=[0.0, accreted_dust],
         grain_size_cm=units.parse_length_cm(grain) if with_dust else None,
         grain_density_gcc=1.0 if with_dust else None,

@@ -39,18 +39,22 @@ def disc(analytic_disc):
     return analytic_disc(2**16, seed=7)
 
 
-def test_ring_average_matches_brute_force_phi_average(blob):
+KERNELS = ["M4", "M6"]
+
+
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_ring_average_matches_brute_force_phi_average(blob, kernel):
     pos, h, m = blob
     R = np.array([0.0, 0.05, 0.4, 1.1, 2.5])
     z = np.array([-0.7, 0.0, 0.3])
     w = np.stack([m, m * pos[:, 0]], axis=1)
-    got = I.azimuthal_average(pos, h, w, R, z)
+    got = I.azimuthal_average(pos, h, w, R, z, kernel=kernel)
     assert got.shape == (5, 3, 2)
     phi = np.linspace(0.0, 2 * np.pi, 4096, endpoint=False)
     for i, r in enumerate(R):
         for j, zz in enumerate(z):
             pts = np.stack([r * np.cos(phi), r * np.sin(phi), np.full_like(phi, zz)], axis=1)
-            ref = I.interpolate_points(pos, h, w, pts).mean(axis=0)
+            ref = I.interpolate_points(pos, h, w, pts, kernel=kernel).mean(axis=0)
             np.testing.assert_allclose(got[i, j], ref, rtol=RING_RTOL, atol=1e-12 * abs(ref[0]))
 
 
@@ -63,35 +67,43 @@ def test_points_match_direct_sum(blob):
     ref = (m[None] * w / (np.pi * h[None] ** 3)).sum(axis=1)
     np.testing.assert_allclose(I.interpolate_points(pos, h, m, pts), ref, rtol=1e-12, atol=1e-300)
     assert I.interpolate_points(pos, h, m, pts)[2] == 0.0
+    # the quintic M6 (support 3h), written out: W = ((3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5) / (120 pi h^3)
+    t = [np.clip(k - q, 0, None) ** 5 for k in (3.0, 2.0, 1.0)]
+    ref6 = (m[None] * (t[0] - 6 * t[1] + 15 * t[2]) / (120 * np.pi * h[None] ** 3)).sum(axis=1)
+    np.testing.assert_allclose(I.interpolate_points(pos, h, m, pts, kernel="M6"), ref6, rtol=1e-12, atol=1e-300)
+    assert (d < 3 * h[None]).sum() > (d < 2 * h[None]).sum()  # the wider support is exercised
 
 
-def test_column_kernel_is_the_z_integral_of_the_3d_field(blob):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_column_kernel_is_the_z_integral_of_the_3d_field(blob, kernel):
     pos, h, m = blob
     R = np.linspace(0.0, 3.0, 13)
-    col, colz2 = I.azimuthal_column(pos, h, m, R)
+    col, colz2 = I.azimuthal_column(pos, h, m, R, kernel=kernel)
     zf = np.linspace(-6.0, 6.0, 6001)
-    rho = I.azimuthal_average(pos, h, m, R, zf)
+    rho = I.azimuthal_average(pos, h, m, R, zf, kernel=kernel)
     np.testing.assert_allclose(col, np.trapezoid(rho, zf, axis=1), rtol=COLUMN_RTOL)
     np.testing.assert_allclose(colz2, np.trapezoid(rho * zf**2, zf, axis=1), rtol=COLUMN_RTOL)
-    # the dimensionless column kernel integrates to the 3D kernel's normalisation (int w d^3q = pi)
-    q = np.linspace(0, 2, 20001)
-    assert np.trapezoid(I.column_kernel(q) * 2 * np.pi * q, q) == pytest.approx(np.pi, rel=1e-6)
+    # the dimensionless column kernel integrates to the 3D kernel's normalisation (int W d^3r = 1)
+    q = np.linspace(0, 3, 30001)
+    assert np.trapezoid(I.column_kernel(q, kernel) * 2 * np.pi * q, q) == pytest.approx(1.0, rel=1e-6)
 
 
-def test_slice_and_column_maps(blob):
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_slice_and_column_maps(blob, kernel):
     pos, h, m = blob
     x = np.linspace(-3, 3, 31)
     y = np.linspace(-2.5, 2.5, 27)
-    s = I.slice_map(pos, h, m, x, y, "xy", offset=0.2)
+    s = I.slice_map(pos, h, m, x, y, "xy", offset=0.2, kernel=kernel)
     X, Y = np.meshgrid(x, y, indexing="ij")
-    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), Y.ravel(), np.full(X.size, 0.2)], 1))
+    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), Y.ravel(), np.full(X.size, 0.2)], 1), kernel=kernel)
     np.testing.assert_allclose(s, ref.reshape(X.shape), rtol=1e-12, atol=1e-14)
-    e = I.slice_map(pos, h, m, x, y, "xz", offset=-0.1)  # edge-on: (x, z) at y = -0.1
-    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), np.full(X.size, -0.1), Y.ravel()], 1))
+    e = I.slice_map(pos, h, m, x, y, "xz", offset=-0.1, kernel=kernel)  # edge-on: (x, z) at y = -0.1
+    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), np.full(X.size, -0.1), Y.ravel()], 1),
+                               kernel=kernel)
     np.testing.assert_allclose(e, ref.reshape(X.shape), rtol=1e-12, atol=1e-14)
-    c = I.column_map(pos, h, m, x, y, "xy")
+    c = I.column_map(pos, h, m, x, y, "xy", kernel=kernel)
     zf = np.linspace(-6, 6, 401)
-    stack = np.stack([I.slice_map(pos, h, m, x, y, "xy", offset=zz) for zz in zf])
+    stack = np.stack([I.slice_map(pos, h, m, x, y, "xy", offset=zz, kernel=kernel) for zz in zf])
     np.testing.assert_allclose(c, np.trapezoid(stack, zf, axis=0), rtol=COLUMN_RTOL, atol=1e-6 * c.max())
 
 
@@ -168,6 +180,8 @@ def test_input_errors(blob):
         I.slice_map(pos, h, m, [0.0], [0.0], axes="xx")
     with pytest.raises(ValueError, match="allowed: azimuthal"):
         I.get_interpolator("splash")
+    with pytest.raises(ValueError, match="kernel 'M5' unknown; allowed: M4, M6"):
+        I.slice_map(pos, h, m, [0.0], [0.0], kernel="M5")
     assert I.get_interpolator("slice") is I.slice_map
     # no particles: zeros, no crash
     empty = I.azimuthal_average(np.zeros((0, 3)), np.zeros(0), np.zeros(0), [1.0], [0.0])

@@ -177,7 +177,7 @@ def test_errors(run_dir, tmp_path, disc_snapshot):
         reduce_snapshots([run_dir / "snap_00000.h5", other], **GRID)
     with pytest.raises(ValueError, match="no such"):
         reduce_snapshots([tmp_path / "missing.h5"])
-    with pytest.raises(ValueError, match="allowed: log, linear"):
+    with pytest.raises(ValueError, match="r_spacing = 'cubic' is not allowed: expected one of log, linear"):
         reduce_snapshots([run_dir], r_spacing="cubic")
     with pytest.raises(ValueError, match="allowed: all, last"):
         reduce_snapshots([run_dir], times="first")
@@ -222,6 +222,30 @@ def test_reduce_and_plot_commands(run_dir, tmp_path):
         args.func(args)
     with pytest.raises(SystemExit):
         parser.parse_args(["reduce", str(run_dir)])  # -o is required
+
+
+def test_reduction_uses_the_kernel_of_the_run(tmp_path):
+    """A run made with kernel = M6 is reduced with M6 (support 3h): its face-on slice is the M6 interpolation
+    of its particles, not the M4 one."""
+    from dustsph import setups
+    from dustsph.analysis.interpolate import slice_map
+    from dustsph.driver import run
+    from dustsph.io import write_snapshot
+
+    snap = setups.make("disc", ["N_gas=1500", "R_in_au=20", "r_acc_au=15", "H_over_R=0.1", "kernel=M6",
+                                "hfact=1.0", "seed=5"])
+    ic = write_snapshot(tmp_path / "ic.h5", snap)
+    final = run(ic, tmp_path / "run", duration=units.yr_to_code(20.0), dt_out=units.yr_to_code(20.0), echo=False)
+    r = reduce_snapshots([final], nR=12, nz=9, nxy=24, nz_edge=10, nz_vprof=11, times="last")
+    assert r.attrs["kernel"] == "M6" and "M6" in r.attrs["interpolation"]
+    s = read_snapshot(final)
+    p = s.particles
+    x = units.au_to_code(r["x"].values)
+    for kernel, equal in (("M6", True), ("M4", False)):
+        ref = units.code_to_gcc(slice_map(p.pos, p.h, p.mass, x, x, "xy", 0.0, kernel=kernel))
+        got = r["rho_gas_faceon"].isel(time=0).values
+        close = np.allclose(got, ref, rtol=1e-10, atol=1e-10 * ref.max())
+        assert close == equal, kernel
 
 
 # ------------------------------------------------------------------------------------------------------------

@@ -14,9 +14,9 @@ from exact import settling_grain_stiff
 
 import dustsph
 from dustsph import setups, units
-from dustsph.analysis.interpolate import _w_shape_np
+from dustsph.analysis.interpolate import _w_np
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from dustsph.io import read_snapshot, write_snapshot
 from dustsph.particles import GAS
 
@@ -89,7 +89,7 @@ def gas_velocity_at(sim, rows):
     i = np.repeat(rows, counts)
     j = nbr[k]
     q = np.linalg.norm(p.pos[i] - p.pos[j], axis=1) / p.h[i]
-    w = _w_shape_np(q) * p.mass[j] * (p.species[j] == GAS)
+    w = _w_np(q, 0) * p.mass[j] * (p.species[j] == GAS)
     a = np.repeat(np.arange(len(rows)), counts)
     wsum = np.bincount(a, w, len(rows))
     return np.stack([np.bincount(a, w * p.vel[j, c], len(rows)) for c in range(3)], axis=1) / wsum[:, None]
@@ -105,10 +105,10 @@ def single_grain_vertical(start, ids, duration, n_steps=4000):
     row = {int(i): k for k, i in enumerate(p.ids)}
     d = np.array([row[int(i)] for i in ids], dtype=np.int64)
     R = np.hypot(p.pos[d, 0], p.pos[d, 1])
-    om = np.sqrt(start.phys["M_star"] / R**3)
-    H = start.cs[d] / om
+    om = np.sqrt(start.phys.M_star / R**3)
+    H = start.state.cs[d] / om
     z0 = p.pos[d, 2]
-    ts0 = start.s_code * start.rho_int / (start.rho_gas_at[d] * start.cs[d]) * np.exp(-0.5 * (z0 / H) ** 2)
+    ts0 = start.c.s_code * start.c.rho_int / (start.state.rho_gas_at[d] * start.state.cs[d]) * np.exp(-0.5 * (z0 / H) ** 2)
     z, v = settling_grain_stiff(z0, p.vel[d, 2], duration, ts0, H, om, n_steps)
     mu = 1.0 / (om * ts0 * np.exp(np.clip(0.5 * (z / H) ** 2, None, 700.0)))
     return z, v, mu, om

@@ -30,7 +30,7 @@ import pytest
 
 from dustsph import setups, units
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 
@@ -55,7 +55,7 @@ def _sigma(sim, edges):
         n, _ = np.histogram(R[s], edges)
         out[name] = (m / area, n)
     g = p.species == 0
-    hH = p.h[g] / (sim.cs[g] / np.sqrt(sim.phys["M_star"] / R[g] ** 3))
+    hH = p.h[g] / (sim.state.cs[g] / np.sqrt(sim.phys.M_star / R[g] ** 3))
     idx = np.digitize(R[g], edges) - 1
     out["h_over_H"] = np.array([np.median(hH[idx == k]) if np.any(idx == k) else np.inf
                                 for k in range(len(edges) - 1)])

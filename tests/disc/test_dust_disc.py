@@ -26,7 +26,7 @@ import pytest
 from disc_states import ORBIT, dust_run, gas_velocity_at, single_grain_vertical
 from dustsph import units
 from dustsph.dust import add_dust
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 from dustsph.particles import DUST, GAS
 
 pytestmark = pytest.mark.slow
@@ -34,7 +34,7 @@ pytestmark = pytest.mark.slow
 
 def _omega(sim, pos):
     R = np.hypot(pos[:, 0], pos[:, 1])
-    return R, np.sqrt(sim.phys["M_star"] / R**3)
+    return R, np.sqrt(sim.phys.M_star / R**3)
 
 
 MU_STRONG = 5  # where the isolated grains follow Garaud's -z/mu within 15 % in every bin of mu (3-5: 16-20 % off)
@@ -52,8 +52,8 @@ def _settling_sample(sim):
     p = sim.p
     d = np.nonzero(p.species == DUST)[0]
     R, om = _omega(sim, p.pos[d])
-    mu = sim.rho_gas_at[d] * sim.cs[d] / (om * sim.s_code * sim.rho_int)  # BF05 (21)
-    H = sim.cs[d] / om
+    mu = sim.state.rho_gas_at[d] * sim.state.cs[d] / (om * sim.c.s_code * sim.c.rho_int)  # BF05 (21)
+    H = sim.state.cs[d] / om
     sel = (mu > 1) & (p.h[d] < H) & (R > units.au_to_code(20)) & (R < units.au_to_code(250))
     d, om, mu = d[sel], om[sel], mu[sel]
     x = -om * p.pos[d, 2] / mu  # Garaud: v_z = -z / mu in units of 1 / Omega (BF05 22)
@@ -81,7 +81,7 @@ def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
           f"{units.code_to_au(R.min()):.0f}-{units.code_to_au(R.max()):.0f} au; slope of v_z - v_z,gas "
           f"against -z/mu {slope:.3f} (correlation {np.corrcoef(x, y)[0, 1]:.3f}); of v_z alone "
           f"{_fit(x, sim.p.vel[d, 2]):.3f}; rms gas v_z there "
-          f"{np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.cs[d] ** 2)):.3f} c_s")
+          f"{np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.state.cs[d] ** 2)):.3f} c_s")
     assert len(d) > 2000
     assert abs(slope - 1) < 0.25
 
@@ -153,7 +153,7 @@ def test_1um_dust_follows_the_gas(relaxed_thick):
     _, sim = dust_run(relaxed_thick, "thick", "1um", 8 * ORBIT)
     p = sim.p
     R, om = _omega(sim, p.pos)
-    H = sim.cs / om
+    H = sim.state.cs / om
     gas = p.species == GAS
     zH = p.pos[:, 2] / H
     Redges = np.geomspace(units.au_to_code(20), units.au_to_code(250), 9)

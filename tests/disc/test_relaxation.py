@@ -26,7 +26,7 @@ from dustsph import units
 from dustsph.setups.disc import sigma0
 
 from disc_states import radius_au
-from dustsph.integrate import Simulation
+from dustsph.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 
@@ -58,7 +58,7 @@ def test_vertical_profile_gaussian_where_resolved(relaxed):
     _, sim = relaxed
     p = sim.p
     R = np.hypot(p.pos[:, 0], p.pos[:, 1])
-    H = sim.cs / np.sqrt(sim.phys["M_star"] / R**3)
+    H = sim.state.cs / np.sqrt(sim.phys.M_star / R**3)
     checked = 0
     for a, b in [(30, 50), (50, 80), (80, 110), (110, 150), (150, 200), (200, 250)]:
         sel = (R > units.au_to_code(a)) & (R < units.au_to_code(b))
@@ -83,12 +83,12 @@ def test_rotation_sub_keplerian_by_pressure_support(relaxed):
     p = sim.p
     R = np.hypot(p.pos[:, 0], p.pos[:, 1])
     vphi = (p.pos[:, 0] * p.vel[:, 1] - p.pos[:, 1] * p.vel[:, 0]) / R
-    vk = np.sqrt(sim.phys["M_star"] / R)
-    sel = (R > units.au_to_code(60)) & (R < units.au_to_code(200)) & (np.abs(p.pos[:, 2]) < 0.5 * sim.cs / (vk / R))
+    vk = np.sqrt(sim.phys.M_star / R)
+    sel = (R > units.au_to_code(60)) & (R < units.au_to_code(200)) & (np.abs(p.pos[:, 2]) < 0.5 * sim.state.cs / (vk / R))
     deficit = 1 - np.mean(vphi[sel] / vk[sel])
     # midplane: v_phi^2 = v_K^2 + (R / rho) dP/dR = v_K^2 (1 - (p + q + 3/2) (H/R)^2) for rho ~ R^-(p + 3/2 - q)
     # (c_s ~ R^-q, H/R ~ R^(1/2 - q))
-    HR2 = np.mean((sim.cs[sel] / vk[sel]) ** 2)
+    HR2 = np.mean((sim.state.cs[sel] / vk[sel]) ** 2)
     expected = 0.5 * (cfg["p"] + cfg["q"] + 1.5) * HR2
     print(f"sub-Keplerian deficit {deficit:.4g}, pressure-supported {expected:.4g}, ratio {deficit / expected:.3f}")
     assert abs(deficit / expected - 1) < 0.25

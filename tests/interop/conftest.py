@@ -37,7 +37,8 @@ def snapshots(tmp_path_factory):
     snap.escaped_mass = np.array([0.0, 2.0]) * p.mass[p.species == DUST][0]
     snap.escaped_count = np.array([0, 2])
     snap.initial_mass = snap.species_mass() + snap.accreted_mass + snap.escaped_mass
-    snap.config["run"] = {"t_inject": 0.25, "dt_out": 0.5}
+    snap.config["run"] = {"dt_out": 0.5}
+    snap.t_inject = 0.25
     out["1mm"] = write_snapshot(d / "run_1mm" / "snap_00001.h5", snap)
     for g in ("1um", "10m"):
         out[g] = write_snapshot(d / f"run_{g}" / "snap_00000.h5", add_dust(gas, g))
@@ -57,7 +58,8 @@ def tiny_study(tmp_path_factory):
         res = Path(given)
         return {"results": res, "rundir": res / "dust" / "1mm" / "snapshots", "netcdf": res / "reduce" / "1mm.nc"}
     from dustsph.analysis.reduce import reduce_snapshots, write_netcdf
-    from dustsph.integrate import parse_time, run
+    from dustsph.driver import run
+    from dustsph.units import parse_time
 
     res = tmp_path_factory.mktemp("tiny") / "results"
     gas = setups.make("disc", ["N_gas=300", "R_in_au=20", "r_acc_au=15"])

@@ -32,16 +32,20 @@ def test_configuration_reference_matches_schema_and_code():
 
 def test_every_schema_key_and_physics_parameter_is_documented():
     gen = _generator()
-    schema = yaml.safe_load(gen.SCHEMA.read_text())
+    schema = gen.load_schema(gen.SCHEMA)
     text = (DOCS / "configuration.md").read_text()
     leaves = [row[0] for row in gen.walk(schema, schema)]
     assert len(leaves) > 20
     for key in leaves:
+        if key.startswith("physics."):  # the physics block's keys are the physics parameters, below
+            continue
         assert f"| `{key}` |" in text, key
-    from dustsph.config import PHYSICS_PARAMS
+    import dataclasses
 
-    for key in PHYSICS_PARAMS:
-        assert f"| `{key}` |" in text, key
+    from dustsph.config import Physics
+
+    for f in dataclasses.fields(Physics):
+        assert f"| `{f.name}` |" in text, f.name
 
 
 FIXTURE = """

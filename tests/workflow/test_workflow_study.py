@@ -73,6 +73,16 @@ BAD = {
     "zero time": ("relax:\n  dt_out: 0yr\n", "relax.dt_out"),
     "bad drag scheme": ("dust:\n  drag: semi\n", "dust.drag"),
     "same size twice": ("dust:\n  sizes: [1mm, 1cm, 1000um]\n", "dust.sizes[2]"),
+    # physics values are checked against dustsph's parameter table (type, range, choices)
+    "unknown kernel": ("physics:\n  kernel: M5\n", "physics.kernel"),
+    "negative hfact": ("physics:\n  hfact: -1\n", "physics.hfact"),
+    "wrong type": ("physics:\n  gradh: 3\n", "physics.gradh"),
+    "box of two lengths": ("physics:\n  box: [1.0, 1.0]\n", "physics.box"),
+    "physics key set elsewhere": ("physics:\n  zeta: 0.5\n", "disc.zeta"),
+    "bad reduce grid": ("reduce:\n  nR: 1\n", "reduce.nR"),
+    "bad R spacing": ("reduce:\n  r_spacing: cubic\n", "reduce.r_spacing"),
+    "reduce r_min >= r_max": ("reduce:\n  r_min_au: 50.0\n  r_max_au: 20.0\n", "reduce.r_min_au"),
+    "escape inside the disc": ("disc:\n  r_escape_au: 100.0\n", "disc.r_escape_au"),
 }
 
 
@@ -85,6 +95,19 @@ def test_bad_config_fails_before_any_job(workdir, case):
     assert proc.returncode != 0
     assert "config error" in proc.stdout and key in proc.stdout, proc.stdout[-2000:]
     assert not (workdir / "results").exists(), "a job ran despite the bad config"
+
+
+@pytest.mark.parametrize("text,key,allowed", [("physics:\n  kernel: M5\n", "physics.kernel", "M4, M6"),
+                                              ("physics:\n  hfact: -1\n", "physics.hfact", "0")])
+def test_bad_physics_fails_in_a_dry_run(workdir, text, key, allowed):
+    """`snakemake -n` already refuses a physics value the code would refuse inside a job, naming the key and
+    what it allows."""
+    cfg = workdir / "bad.yaml"
+    cfg.write_text(text)
+    proc = run_snakemake(workdir, "-n", "--configfile", cfg, check=False, timeout=120)
+    assert proc.returncode != 0
+    line = next(x for x in proc.stdout.splitlines() if "config error" in x)
+    assert key in line and allowed in line, line
 
 
 # ------------------------------------------------------------------------------------------------ end to end

@@ -3,97 +3,26 @@
 
 import hashlib
 import json
-import math
 import os
 import sys
 from pathlib import Path
 
 from snakemake.exceptions import WorkflowError
-from snakemake.utils import validate
 
 
 # ------------------------------------------------------------------------------------------------ config
-def _format_path(path):
-    """'dust.sizes[0]' from a jsonschema error path."""
-    out = ""
-    for p in path:
-        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
-    return out or "(top level)"
+REPO = Path(workflow.basedir).resolve()
+if str(REPO) not in sys.path:  # the checks below are dustsph's own (its parameter tables)
+    sys.path.insert(0, str(REPO))
 
+from dustsph.study import reduce_args, validate_study
 
-def _number_of(label):
-    """The leading number of a time or size label ('8orbits' -> 8.0)."""
-    if isinstance(label, (int, float)):
-        return float(label)
-    s = str(label)
-    return float(s.rstrip("abcdefghijklmnopqrstuvwxyz"))
-
-
-def validate_config(cfg, schema):
-    """Validate ``cfg`` against the schema (filling in defaults), then the checks a schema cannot express.
-
-    Raises WorkflowError with one line naming the offending key, before any job is scheduled.
-    """
-    try:
-        validate(cfg, schema)
-    except WorkflowError as e:
-        import jsonschema
-
-        err = e.__cause__ or e.__context__
-        if not isinstance(err, jsonschema.exceptions.ValidationError):
-            raise
-        key = _format_path(err.absolute_path)
-        if err.validator == "additionalProperties":
-            msg = f"config error at {key}: {err.message}"
-        else:
-            desc = err.schema.get("description", "")
-            if not desc and err.parent is not None:
-                desc = err.parent.schema.get("description", "")
-            why = "is not valid" if err.validator in ("pattern", "oneOf") else f"is not valid ({err.message})"
-            msg = f"config error: {key} = {err.instance!r} {why}" + (f"; expected {desc}" if desc else "")
-        raise WorkflowError(msg) from None
-    d = cfg["disc"]
-    if not d["R_in_au"] < d["R_out_au"]:
-        raise WorkflowError(f"config error: disc.R_in_au = {d['R_in_au']} must be smaller than "
-                            f"disc.R_out_au = {d['R_out_au']}")
-    if not d["r_acc_au"] < d["R_in_au"]:
-        raise WorkflowError(f"config error: disc.r_acc_au = {d['r_acc_au']} must be smaller than "
-                            f"disc.R_in_au = {d['R_in_au']}")
-    for i, s in enumerate(cfg["dust"]["sizes"]):
-        if not _number_of(s) > 0:
-            raise WorkflowError(f"config error: dust.sizes[{i}] = {s!r}: a grain size must be > 0")
-    for sec in ("relax", "dust"):
-        for k in ("duration", "dt_out"):
-            if not _number_of(cfg[sec][k]) > 0:
-                raise WorkflowError(f"config error: {sec}.{k} = {cfg[sec][k]!r}: a time must be > 0")
-    try:
-        from dustsph.config import PHYSICS_PARAMS
-        from dustsph.units import parse_length_cm
-    except ImportError:  # pragma: no cover - dustsph not importable by this Python: the jobs will say so
-        PHYSICS_PARAMS = parse_length_cm = None
-    if parse_length_cm is not None:  # '1mm' and '1000um' would be the same run twice (and one summary row)
-        seen = []
-        for i, s in enumerate(cfg["dust"]["sizes"]):
-            cm = parse_length_cm(s)
-            for j, (t, tcm) in enumerate(seen):
-                if math.isclose(cm, tcm, rel_tol=1e-9):
-                    raise WorkflowError(f"config error: dust.sizes[{i}] = {s!r} is the same grain size as "
-                                        f"dust.sizes[{j}] = {t!r}")
-            seen.append((s, cm))
-    if PHYSICS_PARAMS is not None:
-        for k in cfg["physics"]:
-            if k not in PHYSICS_PARAMS:
-                raise WorkflowError(f"config error: physics.{k} is not a dustsph physics parameter; allowed: "
-                                    + ", ".join(sorted(PHYSICS_PARAMS)))
-        managed = {"grain_size_cm": "dust.sizes", "grain_density_gcc": "dust.grain_density_gcc",
-                   "drag_scheme": "dust.drag", "backreaction": "dust.backreaction", "zeta": "disc.zeta",
-                   "av_beta": "disc.av_beta", "av_switch": "disc.av_switch"}
-        for k, where in managed.items():
-            if k in cfg["physics"]:
-                raise WorkflowError(f"config error: physics.{k}: set it as {where} instead")
-
-
-validate_config(config, "../schemas/config.schema.yaml")
+# the study schema (workflow/schemas/config.schema.yaml, with the disc, physics and reduce keys from dustsph's
+# parameter tables) fills in the defaults; a bad value stops Snakemake here with one line naming the key
+try:
+    validate_study(config)
+except ValueError as e:
+    raise WorkflowError(str(e)) from None
 
 
 # ------------------------------------------------------------------------------------------------ names
@@ -110,7 +39,6 @@ FIGURES = ["fig1_faceon", "fig2_edgeon", "fig3_mu_contours", "fig4_dust_to_gas",
 # Software: the rules call `python -m dustsph.cli` and `python workflow/scripts/provenance.py`. `python` is
 # the interpreter that runs Snakemake (its bin folder goes first on PATH, also inside SLURM jobs), or the
 # conda environment's with --sw-deployment-method conda (workflow/envs/dustsph.yaml; dustsph via PYTHONPATH).
-REPO = Path(workflow.basedir).resolve()
 _pythonpath = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != str(REPO)]
 os.environ.update({"PATH": os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]),
                    "PYTHONPATH": os.pathsep.join([str(REPO)] + _pythonpath)})

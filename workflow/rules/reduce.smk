@@ -10,10 +10,7 @@ rule reduce_dust:
     log:
         log_path("reduce_dust", per_size=True),
     params:
-        nR=config["reduce"]["nR"],
-        nz=config["reduce"]["nz"],
-        nxy=config["reduce"]["nxy"],
-        profile_radius=config["reduce"]["profile_radius_au"],
+        grid=reduce_args(config),
         prov=provenance_arg("reduce", "reduce_dust"),
         stamp=PROVENANCE_SCRIPT,
     threads: config["reduce"]["resources"]["threads"]
@@ -24,6 +21,5 @@ rule reduce_dust:
         ENV
     shell:
         "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
-        "python -m dustsph.cli reduce {input.snapshots} -o {output} --nR {params.nR} --nz {params.nz} "
-        "--nxy {params.nxy} --profile-radius-au {params.profile_radius} > {log} 2>&1 && "
+        "python -m dustsph.cli reduce {input.snapshots} -o {output} {params.grid} > {log} 2>&1 && "
         "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"

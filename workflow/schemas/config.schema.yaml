@@ -49,84 +49,8 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    properties:
-      N_gas:
-        description: "number of gas particles [-] (BF05: ~25 000 low, ~160 000 high resolution)"
-        type: integer
-        minimum: 10
-        maximum: 100000000
-        default: 2000
-      M_gas:
-        description: "gas disc mass [M_sun] (BF05: 0.0099)"
-        type: number
-        exclusiveMinimum: 0
-        maximum: 1
-        default: 0.0099
-      R_in_au:
-        description: "inner radius of the disc [au] (BF05: 0.5); must be smaller than R_out_au"
-        type: number
-        exclusiveMinimum: 0
-        default: 10.0
-      R_out_au:
-        description: "outer radius of the disc [au] (BF05: 300)"
-        type: number
-        exclusiveMinimum: 0
-        maximum: 100000
-        default: 300.0
-      p:
-        description: "surface density index, Sigma ~ R^-p [-] (BF05: 3/2)"
-        type: number
-        minimum: 0
-        exclusiveMaximum: 2
-        default: 1.5
-      q:
-        description: "sound speed index, c_s ~ R^-q, T ~ R^-2q [-] (BF05: 3/8)"
-        type: number
-        minimum: 0
-        maximum: 2
-        default: 0.375
-      H_over_R:
-        description: "aspect ratio H/R at R0_au [-] (not given in our copy of BF05; PHYSICS.md: 0.05)"
-        type: number
-        exclusiveMinimum: 0
-        maximum: 1
-        default: 0.05
-      R0_au:
-        description: "reference radius of the power laws [au] (BF05: 100)"
-        type: number
-        exclusiveMinimum: 0
-        default: 100.0
-      r_acc_au:
-        description: "accretion radius of the star [au] (BF05: 0.4); must be smaller than R_in_au"
-        type: number
-        exclusiveMinimum: 0
-        default: 8.0
-      zeta:
-        description: "artificial viscosity parameter zeta (BF05's name for alpha) [-]"
-        type: number
-        minimum: 0
-        maximum: 10
-        default: 0.1
-      av_beta:
-        description: "quadratic viscosity beta on approaching pairs, damps the particle noise (BF05: 0) [-]"
-        type: number
-        minimum: 0
-        maximum: 10
-        default: 1.0
-      av_switch:
-        description: "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)"
-        type: string
-        enum: [balsara, none]
-        default: balsara
-      pressure_corrected:
-        description: "start with pressure-corrected instead of Keplerian rotation [true/false] (BF05: false)"
-        type: boolean
-        default: false
-      seed:
-        description: "random seed of the particle placement [-]"
-        type: integer
-        minimum: 0
-        default: 42
+    # properties: generated from dustsph.setups.disc.Params (dustsph.study.study_schema), defaults from config.yaml
+    properties: {}
 
   relax:
     description: "relaxation of the gas disc alone, done once for all grain sizes (dustsph relax)"
@@ -206,41 +130,19 @@ properties:
       extra physics parameters passed to every simulation as `--set key=value` (see `dustsph params`;
       e.g. drag_kernel, hfact, courant, drag_max_substeps), with the units listed there
     type: object
+    additionalProperties: false
     default: {}
-    propertyNames:
-      pattern: "^[A-Za-z_][A-Za-z0-9_]*$"
-    additionalProperties:
-      type: [number, string, boolean]
+    # properties: generated from dustsph.config.Physics (dustsph.study.study_schema), no defaults
+    properties: {}
 
   reduce:
     description: "the grids of `dustsph reduce` (azimuthal averages, slices, profiles)"
     type: object
     additionalProperties: false
     default: {}
+    # properties: generated from dustsph.analysis.grid.GridSpec (dustsph.study.study_schema), defaults from
+    # config.yaml, and these:
     properties:
-      nR:
-        description: "radii of the (R, z) grid [-]"
-        type: integer
-        minimum: 4
-        maximum: 4096
-        default: 48
-      nz:
-        description: "heights of the (R, z) grid and of the edge-on slice [-]"
-        type: integer
-        minimum: 4
-        maximum: 4096
-        default: 40
-      nxy:
-        description: "pixels per side of the face-on slice [-]"
-        type: integer
-        minimum: 8
-        maximum: 8192
-        default: 96
-      profile_radius_au:
-        description: "radius of the vertical profiles (BF05 Fig. 5: 150) [au]"
-        type: number
-        exclusiveMinimum: 0
-        default: 150.0
       resources:
         $ref: "#/$defs/resources"
         description: "threads, memory [MB] and wall time [min] of each reduce_dust job"

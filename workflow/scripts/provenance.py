@@ -26,6 +26,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from dustsph.atomic import atomic_path, atomic_write_text
+
 
 def provenance(info: dict) -> dict:
     """The provenance record: ``info`` (rule, wildcards, config) plus versions, commit, host and time."""
@@ -88,9 +90,8 @@ def stamp_file(path: Path, text: str, suffix: str | None = None) -> bool:
                 if k != "workflow_provenance":
                     meta.add_text(k, v)
             meta.add_text("workflow_provenance", text)
-            tmp = path.with_name(f".{path.name}.tmp")
-            im.save(tmp, format="PNG", pnginfo=meta)
-        os.replace(tmp, path)
+            with atomic_path(path) as tmp:
+                im.save(tmp, format="PNG", pnginfo=meta)
         return True
     return False
 
@@ -108,10 +109,7 @@ def cmd_stamp(args) -> None:
         how = "embedded" if embedded else "sidecar only" if args.sidecar else "not embedded"
         print(f"provenance: {p} ({how})")
     if args.sidecar:
-        out = Path(args.sidecar)
-        tmp = out.with_name(f".{out.name}.tmp")
-        tmp.write_text(json.dumps({**rec, "outputs": files}, indent=2, sort_keys=True) + "\n")
-        os.replace(tmp, out)
+        atomic_write_text(args.sidecar, json.dumps({**rec, "outputs": files}, indent=2, sort_keys=True) + "\n")
 
 
 def cmd_publish(args) -> None:
@@ -134,11 +132,10 @@ def cmd_publish(args) -> None:
     shutil.rmtree(dest, ignore_errors=True)
     os.replace(tmpdir, dest)
     final = Path(args.final)
-    tmp = final.with_name(f".{final.name}.tmp")
-    shutil.copyfile(final_snap, tmp)  # a copy, not a link: the stamp must not touch the run directory
     rec = provenance({**json.loads(args.info), "source": str(final_snap)})
-    stamp_file(tmp, json.dumps(rec, sort_keys=True), suffix=final.suffix)
-    os.replace(tmp, final)
+    with atomic_path(final) as tmp:
+        shutil.copyfile(final_snap, tmp)  # a copy, not a link: the stamp must not touch the run directory
+        stamp_file(tmp, json.dumps(rec, sort_keys=True), suffix=final.suffix)
     print(f"published {len(snaps)} snapshots of {rundir} to {dest}; final state {final_snap.name} -> {final}")
 
 
@@ -148,12 +145,9 @@ def cmd_config(args) -> None:
     rec = provenance(json.loads(args.info))
     config = rec.pop("config")
     out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
     head = "".join(f"# {k}: {v}\n" for k, v in sorted(rec.items()))
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text("# dustsph study configuration as resolved by the workflow (defaults filled in)\n" + head
-                   + yaml.safe_dump(config, sort_keys=False, default_flow_style=None))
-    os.replace(tmp, out)
+    atomic_write_text(out, "# dustsph study configuration as resolved by the workflow (defaults filled in)\n" + head
+                      + yaml.safe_dump(config, sort_keys=False, default_flow_style=None))
     print(f"wrote {out}")
 
 

@@ -1,0 +1,95 @@
+"""Disc diagnostics shared by the run log, the run summary and the reductions: resolution per radius
+(h/H), the equivalent Shakura-Sunyaev viscosity, the gas velocity dispersion, stopping times and Stokes
+numbers, the drag regime, mu, and where two-fluid SPH overdamps the drag (h > c_s t_s).
+
+References: BF05 section 3.5 (h > H: unresolved), eqs. (19) and (21); Lodato & Price 2010 (alpha_SS of
+the SPH viscosity terms); Laibe & Price 2012 (overdamping where h > c_s t_s).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .analysis import theory
+from .drag import lambda_rho_code
+
+N_RADIAL_BINS = 8  # log-spaced radial bins of the resolution profiles
+
+
+def sph_densities(snap):
+    """Gas and dust densities (code units) at EVERY particle of ``snap``, by SPH gather sums with the
+    snapshot's h and the kernel of its run (:func:`dustsph.density.compute_densities`, BF05 eq. 8), so
+    rho_gas at a dust particle is the gas density the drag there sees."""
+    from .config import Physics
+    from .density import compute_densities
+    from .kernel import kernel_code, support
+    from .neighbours import Tree, symmetric
+
+    p = snap.particles
+    if p.n == 0:
+        return np.zeros(0), np.zeros(0)
+    ph = Physics.from_dict(snap.config.get("physics") or {})
+    kk = kernel_code(ph.kernel)
+    box = np.asarray(ph.box, dtype=np.float64)
+    tree = Tree(p.pos, p.h, box)
+    targets = np.arange(p.n, dtype=np.int64)
+    offs, nbr = symmetric(tree, p.h, targets, support(kk))
+    rho_g, rho_d, _, _ = compute_densities(p.pos, p.h, p.mass, p.species, box, targets, offs, nbr, kk)
+    return rho_g, rho_d
+
+
+def disc_geometry(pos, ph):
+    """Cylindrical R, Keplerian Omega and c_s of the run's equation of state at ``pos`` (code units), or
+    None where the run has no star (``ph``: a :class:`~dustsph.config.Physics`)."""
+    from .eos import sound_speed
+
+    if not ph.gravity:
+        return None
+    R = np.hypot(pos[:, 0], pos[:, 1])
+    with np.errstate(divide="ignore"):
+        omega = np.sqrt(float(ph.M_star) / np.maximum(R, 1e-300) ** 3)
+    return R, omega, sound_speed(pos, ph.to_dict())
+
+
+def radial_bins(R, nbins: int = N_RADIAL_BINS, min_count: int = 3):
+    """Log-spaced radial bins over the extent of R: (R_lo, R_hi, selection) of each bin holding at least
+    ``min_count`` of the R."""
+    edges = np.geomspace(max(R.min(), 1e-6), R.max() * (1 + 1e-9), nbins + 1)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (R >= a) & (R < b)
+        if sel.sum() >= min_count:
+            out.append((a, b, sel))
+    return out
+
+
+def alpha_ss(zeta: float, h_over_H):
+    """Shakura-Sunyaev alpha of the linear (zeta) viscosity term on all pairs: zeta h / (10 H)."""
+    return zeta * h_over_H / 10
+
+
+def alpha_ss_beta(beta: float, switch_mean: float, h_over_H):
+    """alpha_SS of the quadratic (beta) term behind a switch of mean value f: 9 / (70 pi) beta f (h/H)^2
+    (Lodato & Price 2010)."""
+    return 9 / (70 * np.pi) * beta * switch_mean * h_over_H * h_over_H
+
+
+def stopping_times(ph, c, rho_g, rho_d, cs):
+    """Stopping times of dust in gas of density rho_g (dust density rho_d) by the run's drag mode: Epstein
+    (BF05 eq. 19) for 'physical' (inf without a grain size), the constant for 'constant-ts', and
+    rho_d / K for 'constant-K' (``c``: the run's :class:`~dustsph.evaluation.Constants`)."""
+    if ph.drag_mode == "physical" and c.s_code > 0:
+        return theory.stopping_time_epstein(np.maximum(rho_g, 1e-300), cs, c.s_code, c.rho_int)
+    if ph.drag_mode == "constant-ts":
+        return np.full(len(rho_g), ph.drag_ts)
+    return np.maximum(rho_d, 1e-300) / ph.drag_K
+
+
+def stokes_regime(s_code: float, rho_g, sigma_h2_cm2: float):
+    """Where a grain of radius s is in the Stokes regime, s >= 9 lambda / 4, lambda = m_H2 / (sigma_H2
+    rho_g) (BF05 section 2; the drag's own criterion, :func:`dustsph.drag.stopping_time`)."""
+    return s_code >= 2.25 * (lambda_rho_code(sigma_h2_cm2) / rho_g)
+
+
+def overdamped(h, cs, ts):
+    """Where two-fluid SPH overdamps the drag: h > c_s t_s (Laibe & Price 2012)."""
+    return h > cs * ts

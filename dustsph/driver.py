@@ -1,0 +1,259 @@
+"""The run driver: a run directory with snapshots at a fixed interval, resumable from the newest snapshot
+(the restart data make the continuation bitwise identical), a log (standard :mod:`logging`: the run
+directory's ``run.log`` and, optionally, the terminal) with progress lines and the disc diagnostics.
+
+A step that stops with :class:`~dustsph.errors.SimulationError` (NaN/inf, h not converged) writes the last
+state to ``snap_failed.h5`` first.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import sys
+import time as _time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, diagnostics, units
+from .config import Physics
+from .drag import REGIME_NAMES
+from .errors import SimulationError
+from .io import list_snapshots, read_snapshot, snapshot_name, write_snapshot
+from .particles import DUST, GAS
+from .simulation import Simulation
+
+LOGGER = "dustsph.run"
+
+
+def _open_log(path: Path, echo: bool) -> logging.Logger:
+    """The run's logger, writing '[time] message' lines to ``path`` (appended) and, with ``echo``, stderr."""
+    log = logging.getLogger(LOGGER)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    fmt = logging.Formatter("[%(asctime)s] %(message)s", datefmt="%Y-%m-%d %H:%M:%S")
+    handlers = [logging.FileHandler(path, mode="a", encoding="utf-8")]
+    if echo:
+        handlers.append(logging.StreamHandler(sys.stderr))
+    for h in handlers:
+        h.setFormatter(fmt)
+        log.addHandler(h)
+    return log
+
+
+def _close_log(log: logging.Logger) -> None:
+    for h in list(log.handlers):
+        log.removeHandler(h)
+        h.close()
+
+
+def file_sha256(path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_overrides: dict | None = None,
+        echo: bool = True, progress_every: float = 10.0) -> Path:
+    """Evolve the initial conditions ``ic_path`` into ``rundir`` until time ``tmax`` (code units; or for
+    ``duration`` from the initial time).
+
+    Resumes from the newest snapshot in ``rundir`` if there is one. Writes ``snap_NNNNN.h5`` every ``dt_out``
+    and ``run.log``. Returns the path of the final snapshot.
+    """
+    rundir = Path(rundir)
+    rundir.mkdir(parents=True, exist_ok=True)
+    log = _open_log(rundir / "run.log", echo)
+    try:
+        return _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log.info)
+    finally:
+        _close_log(log)
+
+
+def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log) -> Path:
+    existing = list_snapshots(rundir)
+    ic = read_snapshot(ic_path, restart=True)
+    t_ic = ic.time
+    if tmax is None:
+        if duration is None:
+            raise ValueError("give --tmax or --duration")
+        tmax = t_ic + float(duration)
+    if dt_out is None or not dt_out > 0:
+        raise ValueError(f"--dt-out {dt_out!r} must be > 0")
+    if not tmax > t_ic:
+        raise ValueError(f"--tmax {tmax!r} must be later than the initial time {t_ic!r}")
+    physics = dict(ic.config.get("physics", {}))
+    physics.update(physics_overrides or {})
+    ic_hash = file_sha256(ic_path)
+    if existing:
+        snap = read_snapshot(existing[-1], restart=True)
+        recorded = snap.config.get("run", {}).get("ic_sha256")
+        if recorded and recorded != ic_hash:
+            raise ValueError(f"{rundir} holds a run started from other initial conditions than {ic_path} "
+                             "(sha256 differs); use another run directory")
+        index = int(existing[-1].name[5:-3])
+        log(f"resuming from {existing[-1].name} at t={snap.time:.6g} (step {snap.step})")
+        run_cfg = snap.config.get("run", {})
+        if abs(run_cfg.get("t_start", t_ic) - t_ic) > 0 or run_cfg.get("dt_out", dt_out) != dt_out:
+            log("warning: run options differ from those recorded in the run directory; keeping dt_out "
+                f"{run_cfg.get('dt_out', dt_out)}")
+            dt_out = run_cfg.get("dt_out", dt_out)
+    else:
+        snap = ic
+        index = 0
+    config = dict(ic.config)
+    config["physics"] = Physics.from_dict(physics).to_dict()
+    if ic.grain_size_cm is not None:
+        config["physics"]["grain_size_cm"] = ic.grain_size_cm
+        config["physics"]["grain_density_gcc"] = ic.grain_density_gcc
+    config["run"] = {"ic": str(ic_path), "ic_sha256": ic_hash, "t_start": t_ic, "tmax": tmax, "dt_out": dt_out,
+                     "dustsph_version": __version__}
+    sim = Simulation(snap, physics)
+    sim.snap.t_inject = ic.t_inject
+    log(f"dustsph {__version__}: {sim.p.count(GAS)} gas + {sim.p.count(DUST)} dust particles, "
+        f"t={sim.time:.6g} -> {tmax:.6g} (code units; {units.code_to_yr(tmax - sim.time):.4g} yr), "
+        f"dt_out={dt_out:.6g}, drag={sim.phys.drag_scheme}, backreaction={sim.phys.backreaction}, "
+        f"threads={os.environ.get('NUMBA_NUM_THREADS', 'default')}")
+    if not existing:
+        write_snapshot(rundir / snapshot_name(0), sim.snapshot(config))
+    _report_resolution(sim, log)
+    wall0 = _time.perf_counter()
+    last_print = wall0
+    steps0 = sim.nstep
+    t_run0 = sim.time
+    next_out = t_ic + (index + 1) * dt_out
+    eps = 1e-12 * max(1.0, abs(tmax))
+    while sim.time < tmax - eps:
+        target = min(next_out, tmax)
+        dt = sim.timestep()
+        remaining = target - sim.time
+        if dt >= remaining - eps:
+            dt = remaining
+        elif 2.0 * dt > remaining:
+            dt = 0.5 * remaining
+        try:
+            sim.advance(dt)
+        except SimulationError as e:
+            path = rundir / "snap_failed.h5"
+            try:
+                write_snapshot(path, sim.snapshot(config))
+            except Exception:  # pragma: no cover - the state may be unwritable
+                pass
+            log(f"ERROR: {e}; last state written to {path.name}")
+            raise
+        if sim.time >= target - eps:
+            sim.time = target
+            if target >= next_out - eps:
+                index += 1
+                next_out = t_ic + (index + 1) * dt_out
+                write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+                _log_output(sim, log, index)
+        now = _time.perf_counter()
+        if now - last_print > progress_every:
+            rate = (sim.nstep - steps0) / (now - wall0)
+            frac = (sim.time - t_run0) / max(tmax - t_run0, 1e-300)
+            eta = (now - wall0) * (1 - frac) / max(frac, 1e-12)
+            log(f"t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep} dt={dt:.3g} "
+                f"{rate:.2f} steps/s ETA {eta:.0f} s")
+            last_print = now
+    final = list_snapshots(rundir)[-1]
+    if abs(read_snapshot(final).time - tmax) > eps:
+        index += 1
+        write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+        final = rundir / snapshot_name(index)
+    if sim.p.count(DUST):
+        try:  # a user can tell at a glance whether the run is trustworthy; never fails the run
+            from .summary import format_summary, run_summary
+
+            log(format_summary(run_summary([final])))
+        except Exception as e:  # pragma: no cover
+            log(f"run summary unavailable: {e}")
+    wall = _time.perf_counter() - wall0
+    log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps ({sim.phys.time_stepping}: a block step is a "
+        f"cycle of individual steps), {sim.updates} particle updates in {wall:.1f} s; phase times "
+        + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())
+        + "; drag pairs by regime " + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist()))))
+    _report_resolution(sim, log, "at the end: ")
+    return final
+
+
+def _log_output(sim: Simulation, log, index: int) -> None:
+    s = sim.snap
+    d = sim.diagnostics()
+    msg = (f"snapshot {index}: t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep}; "
+           f"N gas {sim.p.count(GAS)} dust {sim.p.count(DUST)}; accreted {s.accreted_count.tolist()} "
+           f"({s.accreted_mass.tolist()} M_sun), escaped {s.escaped_count.tolist()}; "
+           f"mass balance error {np.abs(d['mass'] + s.accreted_mass + s.escaped_mass - s.initial_mass).max():.2e}")
+    if sim.has_drag:
+        msg += (f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
+                f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}")
+        if sim.carriers.on:
+            carried = int(np.count_nonzero(sim.state.carrier_row >= 0))
+            msg += f"; dust carried by gas particles (t_s << dt, drag_attach) {carried}"
+        _warn_overdamping(sim, log)
+    log(msg)
+
+
+def _warn_overdamping(sim: Simulation, log) -> None:
+    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Warn with the fraction of gas affected
+    (with carried grains, dustsph.attach: of the dust the pair drag acts on, the grains not carried)."""
+    ph = sim.phys
+    s = sim.state
+    p = s.p
+    if sim.carriers.on:
+        rows = np.nonzero((p.species == DUST) & (sim.carriers.carrier_id < 0))[0]
+        rho_g = s.rho_gas_at[rows]
+        what = "of the dust not carried by gas particles"
+    else:
+        rows = np.nonzero(p.species == GAS)[0]
+        rho_g = p.rho[rows]
+        what = "of gas particles"
+    if not len(rows):
+        return
+    ts = diagnostics.stopping_times(ph, sim.c, rho_g, s.rho_dust_at[rows], s.cs[rows])
+    frac = float(np.mean(diagnostics.overdamped(p.h[rows], s.cs[rows], ts)))
+    if frac > ph.h_over_cs_ts_warn:
+        log(f"WARNING: h > c_s t_s for {100 * frac:.1f} % {what}: two-fluid SPH overdamps the dust "
+            "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled")
+
+
+def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
+    """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
+    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and the
+    velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
+    SPH disc is hot: its particle noise adds support and a noise viscosity; see docs/physics.md)."""
+    ph = sim.phys
+    s = sim.state
+    p = s.p
+    if not ph.gravity or ph.eos != "power-law":
+        return
+    gas = p.species == GAS
+    R = np.hypot(p.pos[gas, 0], p.pos[gas, 1])
+    if len(R) < 10:
+        return
+    omega = np.sqrt(ph.M_star / R**3)
+    H = s.cs[gas] / omega
+    ratio = p.h[gas] / H
+    vR = (p.pos[gas, 0] * p.vel[gas, 0] + p.pos[gas, 1] * p.vel[gas, 1]) / R
+    sR = vR / s.cs[gas]
+    sz = p.vel[gas, 2] / s.cs[gas]
+    fsw = s.fsw[gas]
+    rows = []
+    for a, b, sel in diagnostics.radial_bins(R):
+        hh = float(np.median(ratio[sel]))
+        beta = ""
+        if ph.av_beta > 0:
+            f = float(np.mean(fsw[sel]))
+            beta = f" + {diagnostics.alpha_ss_beta(ph.av_beta, f, hh):.2g} (beta, switch {f:.2f})"
+        rows.append(f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
+                    f"alpha_SS {diagnostics.alpha_ss(ph.zeta, hh):.2g}{beta}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
+                    f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}")
+    unres = R[ratio > 1]
+    log(prefix + "resolution (median h/H per radius; gas velocity dispersion): " + "; ".join(rows))
+    if len(unres):
+        log(prefix + f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
+            f"{units.code_to_au(np.percentile(unres, 90)):.3g} au (90th percentile)")
