@@ -12,7 +12,7 @@ try:  # pytest.importorskip, also for a sarracen that is installed but cannot im
 except ImportError as e:
     pytest.skip(f"sarracen is not importable ({e}); pip install 'dustsph[interop]'", allow_module_level=True)
 
-from dustsph import units
+from dustsph import phantom, units
 from dustsph.cli import main
 from dustsph.interop import IDUST, IGAS, write_phantom
 from dustsph.io import read_snapshot, write_snapshot
@@ -67,7 +67,8 @@ def test_header_units_grains_and_records(snapshots, dump):
     snap = read_snapshot(snapshots["1mm"])
     prm = sarracen.read_phantom(str(dump), separate_types="all")[1].params
     assert "Phantom" in prm["file_identifier"] and prm["file_identifier"].startswith("FT")
-    assert prm["udist"] == units.UDIST_CM and prm["umass"] == units.UMASS_G and prm["utime"] == units.UTIME_S
+    # lengths and masses as dustsph's; the time unit from G = 1 with Phantom's constant (tests/interop/test_phantom.py)
+    assert prm["udist"] == units.UDIST_CM and prm["umass"] == units.UMASS_G and prm["utime"] == phantom.UTIME_S
     assert prm["time"] == snap.time
     assert prm["npartoftype"] == 2000 and prm["npartoftype_7"] == 2000 and prm["nparttot"] == 4000
     assert prm["ndustlarge"] == 1 and prm["ndustsmall"] == 0 and prm["idust"] == IDUST
