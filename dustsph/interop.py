@@ -271,12 +271,17 @@ def to_sarracen(snapshot) -> SarracenFrames:
     return SarracenFrames(*frames)
 
 
+#: the sink properties Phantom 2026 writes and reads, in its order (part.F90 xyzmh_ptmass_label), then velocities
+SINK_COLUMNS = ("x", "y", "z", "m", "h", "hsoft", "maccreted", "spinx", "spiny", "spinz", "tlast", "lum", "Teff",
+                "Reff", "mdotloss", "mdotav", "mprev", "massenc", "J2", "Rstrom", "rate_ion", "tbirth", "vwind",
+                "Twind", "ieject", "sftype", "nseed", "Rbondi", "Pr_Bondi", "vx", "vy", "vz")
+
+
 def _sink_frame(snap, sarracen):
     phys = _physics(snap)
-    data = {"x": [0.0], "y": [0.0], "z": [0.0], "m": [float(phys["M_star"])], "h": [float(phys["r_acc"])],
-            "hsoft": [0.0], "maccreted": [float(snap.accreted_mass.sum())], "spinx": [0.0], "spiny": [0.0],
-            "spinz": [0.0], "tlast": [0.0], "vx": [0.0], "vy": [0.0], "vz": [0.0]}
-    return sarracen.SarracenDataFrame({k: np.asarray(v, dtype=np.float64) for k, v in data.items()}, params={})
+    data = dict.fromkeys(SINK_COLUMNS, 0.0)  # at the origin, at rest, no softening, no luminosity
+    data.update(m=float(phys["M_star"]), h=float(phys["r_acc"]), maccreted=float(snap.accreted_mass.sum()))
+    return sarracen.SarracenDataFrame({k: np.array([v], dtype=np.float64) for k, v in data.items()}, params={})
 
 
 def write_phantom(snapshot, path, *, star: str = "external", overwrite: bool = False, infile=True,

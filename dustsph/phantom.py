@@ -535,7 +535,7 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
             counts[rec][code] += int(prm.get(k, 0))
 
     # --- the star
-    nsink = 0 if sinks is None else len(sinks)
+    nsink = max(0 if sinks is None else len(sinks), int(prm.get("nptmass", 0)))  # the header's count wins
     iext = int(prm.get("iexternalforce", 0))
     if "iexternalforce" in opts:
         iext = int(_in_float(opts, "iexternalforce", infile))
@@ -550,6 +550,8 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     voffset = np.zeros(3)
     star = {"kind": "none"}
     M_star = r_acc = None
+    if nsink and (sinks is None or not len(sinks)):
+        raise ValueError(f"{path}: nptmass = {nsink} in the header but no sink particle data")
     if nsink:
         s = sinks.iloc[0]
         offset = np.array([float(s["x"]), float(s["y"]), float(s["z"])])
@@ -573,10 +575,10 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if r_acc_au is not None:
         r_acc = units.au_to_code(float(r_acc_au))
     if star["kind"] == "external" and (M_star is None or r_acc is None):
-        what = " and ".join(w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc))
-                            if v is None)
-        raise ValueError(f"{path}: iexternalforce = 1: the star's {what} is in Phantom's .in file, not the "
-                         "dump: give --infile RUN.in, or --m-star and --r-acc")
+        lacking = [w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc)) if v is None]
+        raise ValueError(f"{path}: iexternalforce = 1: the star's {' and '.join(lacking)} "
+                         f"{'are' if len(lacking) > 1 else 'is'} in Phantom's .in file, not the dump: give "
+                         "--infile RUN.in, or --m-star and --r-acc")
     if star["kind"] == "none" and (m_star is not None or r_acc_au is not None):
         raise ValueError(f"{path}: no sink and iexternalforce = 0 (no star): --m-star/--r-acc have nothing to set")
     if M_star is not None and not M_star > 0:
