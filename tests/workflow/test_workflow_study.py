@@ -51,6 +51,43 @@ def test_wildcard_constraints(workdir):
     assert "MissingRuleException" in proc.stdout or "No rule to produce" in proc.stdout
 
 
+PHANTOM_DATA = REPO / "tests" / "interop" / "data" / "phantom"
+
+
+@pytest.mark.parametrize("with_infile", [False, True])
+def test_dry_run_from_an_initial_gas_snapshot(workdir, with_infile):
+    """initial_gas.file: import_gas (dustsph import --gas-only) makes the relaxed gas; setup_gas and relax_gas
+    do not run, and the dust runs get run directories of their own (the gas is another)."""
+    dump = "ext_00002" if with_infile else "disc_00002"
+    cfg = workdir / "initial_gas.yaml"
+    cfg.write_text(f"initial_gas:\n  file: {PHANTOM_DATA / dump}\n"
+                   + (f"  infile: {PHANTOM_DATA / 'ext.in'}\n" if with_infile else ""))
+    out = run_snakemake(workdir, "-n", "-p", "--cores", "2", "--configfile", cfg).stdout
+    counts = expected_counts(8)
+    del counts["setup_gas"], counts["relax_gas"]
+    assert job_counts(out) == {"import_gas": 1, **counts}
+    cmd = next(ln for ln in out.splitlines() if "dustsph.cli import" in ln)
+    assert f"import {PHANTOM_DATA / dump}" in cmd and "--gas-only" in cmd and "-o results/gas/relaxed.h5" in cmd
+    assert "--set zeta=0.1" in cmd and "--set av_switch=balsara" in cmd  # the study's disc viscosity
+    assert ("--infile" in cmd) == with_infile
+    default = run_snakemake(workdir, "-n", "-p", "--cores", "2").stdout
+    rundirs = [set(re.findall(r"results/runs/dust/1mm-[0-9a-f]{10}", o)) for o in (out, default)]
+    assert len(rundirs[0]) == len(rundirs[1]) == 1 and rundirs[0] != rundirs[1]
+
+
+@pytest.mark.parametrize("text, key", [
+    ("initial_gas:\n  file: no_such_dump_00000\n", "initial_gas.file = 'no_such_dump_00000': no such file"),
+    (f"initial_gas:\n  infile: {PHANTOM_DATA / 'ext.in'}\n", "initial_gas.infile is set but initial_gas.file"),
+])
+def test_initial_gas_errors_fail_before_any_job(workdir, text, key):
+    """A wrong path is a config error, not a quiet fall-back to setup_gas and relax_gas."""
+    cfg = workdir / "bad.yaml"
+    cfg.write_text(text)
+    proc = run_snakemake(workdir, "--cores", "1", "--configfile", cfg, check=False, timeout=120)
+    assert proc.returncode != 0 and "config error" in proc.stdout and key in proc.stdout, proc.stdout[-2000:]
+    assert not (workdir / "results").exists()
+
+
 def test_lint():
     proc = run_snakemake(REPO, "--lint")
     assert "Lints for" not in proc.stdout, proc.stdout

@@ -59,6 +59,13 @@ def validate_config(cfg, schema):
     if not d["r_acc_au"] < d["R_in_au"]:
         raise WorkflowError(f"config error: disc.r_acc_au = {d['r_acc_au']} must be smaller than "
                             f"disc.R_in_au = {d['R_in_au']}")
+    for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
+        path = cfg["initial_gas"][k]
+        if path and not os.path.isfile(path):
+            raise WorkflowError(f"config error: initial_gas.{k} = {path!r}: no such file (relative to the working "
+                                f"directory {os.getcwd()})")
+    if cfg["initial_gas"]["infile"] and not cfg["initial_gas"]["file"]:
+        raise WorkflowError("config error: initial_gas.infile is set but initial_gas.file is not")
     for i, s in enumerate(cfg["dust"]["sizes"]):
         if not _number_of(s) > 0:
             raise WorkflowError(f"config error: dust.sizes[{i}] = {s!r}: a grain size must be > 0")
@@ -129,6 +136,8 @@ def _digest(obj):
 def stage_config(stage, size=None):
     """The part of the config that determines a stage's outputs (recorded in them as provenance)."""
     c = {"disc": config["disc"], "physics": config["physics"]}
+    if config["initial_gas"]["file"]:  # the gas comes from that file (rule import_gas), not from `disc`
+        c["initial_gas"] = config["initial_gas"]
     if stage in ("relax", "dust", "reduce", "figures", "summary"):
         c["relax"] = {k: v for k, v in config["relax"].items() if k != "resources"}
     if stage in ("dust", "reduce", "figures", "summary"):
@@ -171,7 +180,7 @@ def log_path(name, per_size=False):
     """Logs sit beside the outputs of their stage."""
     if per_size:
         return f"{RESULTS}/dust/{{size}}/{name}.log"
-    return f"{RESULTS}/{'gas' if name in ('setup_gas', 'relax_gas') else 'logs'}/{name}.log"
+    return f"{RESULTS}/{'gas' if name in ('setup_gas', 'relax_gas', 'import_gas') else 'logs'}/{name}.log"
 
 
 def provenance_arg(stage, rule):

@@ -4,7 +4,7 @@
 rule add_dust:
     """Dust particles on top of the relaxed gas particles, same positions and velocities (BF05 section 4)."""
     input:
-        rules.relax_gas.output,
+        PATHS["relaxed"],  # made by relax_gas, or by import_gas when initial_gas.file is set (gas.smk)
     output:
         PATHS["dust_ic"],
     log:

@@ -1,4 +1,6 @@
 # Gas stage: set up the disc, relax it ONCE (8 orbits in BF05); every grain size starts from the relaxed gas.
+# With `initial_gas.file` set, import_gas makes the relaxed gas from that file instead (a disc relaxed with
+# Phantom, or a dustsph snapshot), and setup_gas and relax_gas do not run.
 
 
 rule setup_gas:
@@ -51,3 +53,35 @@ rule relax_gas:
         "python -m dustsph.cli relax {input} --duration {params.duration} --dt-out {params.dt_out} "
         "--rundir {params.rundir} -o {output} >> {log} 2>&1 && "
         "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
+
+
+if config["initial_gas"]["file"]:
+
+    ruleorder: import_gas > relax_gas
+
+    rule import_gas:
+        """The relaxed gas from `initial_gas.file` (dustsph import --gas-only), in place of setup_gas and
+        relax_gas: a Phantom dump in dustsph code units, or a dustsph snapshot, without its dust."""
+        input:
+            dump=config["initial_gas"]["file"],
+            infile=[config["initial_gas"]["infile"]] if config["initial_gas"]["infile"] else [],
+        output:
+            PATHS["relaxed"],
+        log:
+            log_path("import_gas"),
+        params:
+            infile=lambda wildcards, input: f"--infile {input.infile[0]}" if input.infile else "",
+            settings=lambda wildcards: set_args(
+                {k: config["disc"][k] for k in ("zeta", "av_beta", "av_switch")} | config["physics"]),
+            prov=provenance_arg("relax", "import_gas"),
+            stamp=PROVENANCE_SCRIPT,
+        threads: 1
+        resources:
+            mem_mb=2000,
+            runtime=10,
+        conda:
+            ENV
+        shell:
+            "python -m dustsph.cli import {input.dump} {params.infile} --gas-only {params.settings} --force "
+            "-o {output} > {log} 2>&1 && "
+            "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"

@@ -147,6 +147,28 @@ properties:
         description: "threads, memory [MB] and wall time [min] of the relax_gas job"
         default: {threads: 2, mem_mb: 2000, runtime: 30}
 
+  initial_gas:
+    description: >
+      a relaxed gas disc to start the dust runs from, in place of setup_gas and relax_gas (rule import_gas:
+      dustsph import --gas-only, with disc.zeta, disc.av_beta, disc.av_switch and physics applied;
+      docs/phantom.md); off by default
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      file:
+        description: >
+          a Phantom full dump (gas; the star as a sink, or Phantom's external point mass with `infile`) or a
+          dustsph snapshot; its dust is left out; '' = set up and relax the disc of `disc` (default) [path]
+        type: string
+        default: ""
+      infile:
+        description: >
+          the Phantom .in file of that run: the mass (mass1) and accretion radius (accradius1) of an
+          external star (iexternalforce = 1), which dumps do not hold, rkill and the drag; '' = none [path]
+        type: string
+        default: ""
+
   dust:
     description: "the dust runs, one per grain size (dustsph add-dust, dustsph run)"
     type: object
