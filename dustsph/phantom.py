@@ -563,8 +563,11 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
         if missing_acc > 1e-12 * max(macc, 1e-300) and not all(k in prm for k in own):
             records["accreted_mass"][GAS] += missing_acc  # the particles are gone from the dump
             notes.append(f"the sink accreted {missing_acc:.6g} M_sun more than the dump's accreted particles "
-                         "hold: counted as accreted gas")
+                         "hold (Phantom does not record of which species): counted as accreted gas")
     elif iext == 1:
+        if not all(k in prm for k in own):
+            notes.append("Phantom's dumps hold no accreted mass of its external star: the accreted and escaped "
+                         "records count only the dead particles in this dump")
         M_star = _in_float(opts, "mass1", infile)
         r_acc = _in_float(opts, "accradius1", infile)
         r_acc = r_acc * lr if r_acc is not None else None

@@ -237,7 +237,8 @@ def test_import_phantom_dump_of_an_export_with_its_infile(capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.startswith("dustsph: error:") and "mass1" in err and "--infile" in err and not out.exists()
     assert main(["import", str(DATA / "ext_00002"), "--infile", str(DATA / "ext.in"), "-o", str(out)]) == 0
-    assert "200 gas + 200 dust" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "200 gas + 200 dust" in printed and "no accreted mass of its external star" in printed
     snap = read_snapshot(out)
     phys = snap.config["physics"]
     assert phys["M_star"] == 1.0 and phys["r_acc"] == 0.08 and phys["zeta"] == pytest.approx(0.1, rel=1e-6)
