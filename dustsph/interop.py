@@ -31,9 +31,9 @@ Phantom conventions followed (Phantom ``src/main/part.F90``, ``readwrite_dumps_c
   (float64, the density of the particle's own species, BF05 eq. 8), which Phantom does not write: sarracen
   uses it as the density column; SPLASH recomputes its density column from h (below);
 - the star: ``star='external'`` (default) sets ``iexternalforce = 1`` (Phantom's fixed point-mass star at the
-  origin; its mass ``mass1`` = M_star and accretion radius are set in the ``.in`` file); ``star='sink'`` writes
-  it as a sink particle instead (``nptmass = 1``; m = M_star, h = accretion radius, ``maccreted`` = mass
-  accreted so far).
+  origin; its mass ``mass1`` = M_star and accretion radius are set in the ``.in`` file); ``star='sink'``
+  writes it as a sink particle instead (``nptmass = 1``; m = M_star, h = accretion radius, ``maccreted`` =
+  mass accreted so far).
 
 Differences a reader must know about:
 
@@ -145,7 +145,8 @@ def phantom_header(snapshot, star: str = "external", strict_masses: bool = True)
     p = snap.particles
     phys = _physics(snap)
     if star == "sink" and not phys.get("gravity", False):
-        raise ValueError("star 'sink': the snapshot has no star gravity (physics gravity = false); use --star none")
+        raise ValueError("star 'sink': the snapshot has no star gravity (physics gravity = false); "
+                         "use --star none")
     n_gas, n_dust = p.count(GAS), p.count(DUST)
     has_dust = n_dust > 0 or snap.grain_size_cm is not None
     i32, i64, f64 = np.int32, np.int64, np.float64
@@ -271,17 +272,19 @@ def to_sarracen(snapshot) -> SarracenFrames:
     return SarracenFrames(*frames)
 
 
-#: the sink properties Phantom 2026 writes and reads, in its order (part.F90 xyzmh_ptmass_label), then velocities
-SINK_COLUMNS = ("x", "y", "z", "m", "h", "hsoft", "maccreted", "spinx", "spiny", "spinz", "tlast", "lum", "Teff",
-                "Reff", "mdotloss", "mdotav", "mprev", "massenc", "J2", "Rstrom", "rate_ion", "tbirth", "vwind",
-                "Twind", "ieject", "sftype", "nseed", "Rbondi", "Pr_Bondi", "vx", "vy", "vz")
+#: the sink properties Phantom 2026 writes and reads, in its order (part.F90 xyzmh_ptmass_label), then v
+SINK_COLUMNS = ("x", "y", "z", "m", "h", "hsoft", "maccreted", "spinx", "spiny", "spinz", "tlast", "lum",
+                "Teff", "Reff", "mdotloss", "mdotav", "mprev", "massenc", "J2", "Rstrom", "rate_ion",
+                "tbirth", "vwind", "Twind", "ieject", "sftype", "nseed", "Rbondi", "Pr_Bondi",
+                "vx", "vy", "vz")
 
 
 def _sink_frame(snap, sarracen):
     phys = _physics(snap)
     data = dict.fromkeys(SINK_COLUMNS, 0.0)  # at the origin, at rest, no softening, no luminosity
     data.update(m=float(phys["M_star"]), h=float(phys["r_acc"]), maccreted=float(snap.accreted_mass.sum()))
-    return sarracen.SarracenDataFrame({k: np.array([v], dtype=np.float64) for k, v in data.items()}, params={})
+    columns = {k: np.array([v], dtype=np.float64) for k, v in data.items()}
+    return sarracen.SarracenDataFrame(columns, params={})
 
 
 def write_phantom(snapshot, path, *, star: str = "external", overwrite: bool = False, infile=True,
@@ -291,13 +294,13 @@ def write_phantom(snapshot, path, *, star: str = "external", overwrite: bool = F
 
     Both files are written to temporary names in the same folder and renamed, so a failed export leaves no
     half-written file; both are checked before either is written. Read the dump back with
-    ``sarracen.read_phantom(path, separate_types='all')``, open it with SPLASH (``splash -f phantom DUMP``), or
-    run Phantom on it (``phantom disc.in`` in the dump's folder; docs/phantom.md).
+    ``sarracen.read_phantom(path, separate_types='all')``, open it with SPLASH (``splash -f phantom DUMP``),
+    or run Phantom on it (``phantom disc.in`` in the dump's folder; docs/phantom.md).
 
     Parameters
     ----------
     snapshot : Snapshot or snapshot path.
-    path : the dump to write (Phantom numbers its own outputs from the digits ending the name: ``disc_00000``).
+    path : the dump to write (Phantom numbers its outputs on from the digits ending the name: ``disc_00000``).
     star : 'external' (Phantom's fixed point-mass star, iexternalforce = 1), 'sink' (a sink particle) or
         'none'.
     overwrite : replace an existing dump or ``.in`` file.
@@ -382,7 +385,8 @@ def _cmd_export(args):
     infile = False if args.no_infile else (args.infile or True)
     try:
         out = write_phantom(snap, args.output, star=args.star, overwrite=args.force, infile=infile,
-                            tmax=_parse_time(args.tmax), dtmax=_parse_time(args.dtmax), kernel=args.phantom_kernel)
+                            tmax=_parse_time(args.tmax), dtmax=_parse_time(args.dtmax),
+                            kernel=args.phantom_kernel)
     except ImportError as e:
         raise ValueError(str(e)) from None
     p = snap.particles
@@ -392,8 +396,9 @@ def _cmd_export(args):
         in_path = phantom.infile_path(out) if infile is True else Path(infile)
         run = f"phantom {in_path.name}" if in_path.parent == Path(".") else \
             f"cd {in_path.parent} && phantom {in_path.name}"
-        print(f"  Phantom run-time file {in_path} (Phantom {phantom.TESTED_VERSION.split()[0]}, SETUP=dustydisc, "
-              f"{args.phantom_kernel} kernel): {run}")
+        version = phantom.TESTED_VERSION.split()[0]
+        print(f"  Phantom run-time file {in_path} (Phantom {version}, SETUP=dustydisc, {args.phantom_kernel} "
+              f"kernel): {run}")
         for note in phantom.not_carried(snap, args.phantom_kernel):
             print(f"  not carried over: {note}")
 
@@ -411,7 +416,8 @@ def _cmd_import(args):
     star = "no star"
     if phys.get("gravity"):
         star = f"star M = {phys['M_star']:.6g} M_sun, r_acc = {units.code_to_au(phys['r_acc']):.6g} au"
-    src = "dustsph snapshot" if info["G_code"] is None else f"Phantom dump (G = {info['G_code']:.15g} code units)"
+    src = "dustsph snapshot" if info["G_code"] is None else \
+        f"Phantom dump (G = {info['G_code']:.15g} code units)"
     print(f"{args.file}: {src}: {p.count(GAS)} gas + {p.count(DUST)} dust particles, t = {snap.time:.8g} "
           f"({units.code_to_yr(snap.time):.6g} yr), {star} -> {out}")
     if info["n_dust_dropped"]:
@@ -429,14 +435,15 @@ def register(subparsers) -> None:
     s.add_argument("snapshot", help="a dustsph snapshot (HDF5)")
     s.add_argument("--format", default="phantom", help="output format: phantom (default)")
     s.add_argument("-o", "--output", required=True, metavar="DUMP",
-                   help="the dump to write; end its name in digits (disc_00000): Phantom numbers its outputs on")
+                   help="the dump to write; end its name in digits (disc_00000): Phantom numbers its "
+                   "outputs on")
     s.add_argument("--star", default="external", choices=STAR_CHOICES,
                    help="the central star: Phantom's fixed external point mass (default), a sink particle, or none")
     s.add_argument("--infile", metavar="IN", help="the Phantom .in file to write (default: beside the dump, "
                    "disc.in for disc_00000)")
     s.add_argument("--no-infile", action="store_true", help="write no .in file")
-    s.add_argument("--tmax", help="the .in file's end time (code units, or with yr/orbits; default: one orbit at "
-                   "100 au after the snapshot)")
+    s.add_argument("--tmax", help="the .in file's end time (code units, or with yr/orbits; default: one "
+                   "orbit at 100 au after the snapshot)")
     s.add_argument("--dtmax", help="the .in file's interval between (full) dumps (default: the run's dt_out)")
     s.add_argument("--phantom-kernel", default="quintic", choices=tuple(phantom.KERNEL_HFACT),
                    help="the kernel Phantom was built with (sets hfact): quintic (make SETUP=dustydisc, "
@@ -447,13 +454,14 @@ def register(subparsers) -> None:
     s = subparsers.add_parser("import", help="a Phantom dump (gas, dust, the star) as a dustsph snapshot")
     s.add_argument("file", help="a Phantom full dump (or a dustsph snapshot, checked and written again)")
     s.add_argument("-o", "--output", required=True, metavar="SNAP", help="the dustsph snapshot to write")
-    s.add_argument("--infile", metavar="IN", help="the Phantom .in file of the run: the external star's mass1 and "
-                   "accradius1 (not in dumps), rkill, the drag")
-    s.add_argument("--m-star", type=float, metavar="M_SUN", help="the star's mass [M_sun] (overrides the dump's)")
-    s.add_argument("--r-acc", type=float, metavar="AU", help="the accretion radius [au] (overrides the dump's)")
-    s.add_argument("--gas-only", action="store_true", help="leave the dust out (a relaxed disc to add dust to)")
+    s.add_argument("--infile", metavar="IN", help="the Phantom .in file of the run: the external star's "
+                   "mass1 and accradius1 (not in dumps), rkill, the drag")
+    s.add_argument("--m-star", type=float, metavar="M_SUN", help="the star mass [M_sun] (overrides the dump)")
+    s.add_argument("--r-acc", type=float, metavar="AU", help="the accretion radius [au] (overrides the dump)")
+    s.add_argument("--gas-only", action="store_true", help="leave the dust out (a relaxed disc to add dust)")
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="physics parameter (as dustsph run --set) or set-up entry p, R_in_au, R_out_au; repeatable")
+                   help="physics parameter (as dustsph run --set) or set-up entry p, R_in_au, R_out_au; "
+                   "repeatable")
     s.add_argument("--force", action="store_true", help="overwrite an existing output")
     s.set_defaults(func=_cmd_import)
     from .summary import register as register_summary

@@ -1,4 +1,4 @@
-"""Phantom both ways: the units Phantom accepts, its ``.in`` run-time file, and Phantom dumps as dustsph snapshots.
+"""Phantom both ways: the units Phantom accepts, its ``.in`` file, Phantom dumps as dustsph snapshots.
 
 Phantom (Price et al. 2018, PASA 35, e031; https://github.com/danieljprice/phantom) is the SPH code whose
 two-fluid dust (Laibe & Price 2012, 2014) descends from BF05's scheme. This module targets Phantom 2026.0.x
@@ -50,7 +50,7 @@ The import (:func:`read_dump`)
 
 Differences between the codes a user must know (also in docs/phantom.md):
 
-- Epstein drag: Phantom (dust.f90 ``get_ts``) uses t_s = rho_int s / (sqrt(8 / (pi gamma)) c_s (rho_g + rho_d)),
+- Epstein drag: Phantom (dust.f90 get_ts) uses t_s = rho_int s / (sqrt(8 / (pi gamma)) c_s (rho_g + rho_d)),
   with Kwok's (1975) supersonic correction; BF05 (19) and dustsph use t_s = rho_int s / (c_s rho_g): for the
   same grains Phantom's stopping time is sqrt(8/pi) = 1.6 times shorter (and shorter by rho_g/(rho_g+rho_d)).
   The Stokes regime starts where Phantom's mean free path, seff / rho_g with seff = (5 pi / (64 sqrt 2))
@@ -91,7 +91,8 @@ TESTED_VERSION = "2026.0.1 (c524a12b3a3a4c5d37ca278bf18c64510558f9e1)"
 IGAS = 1  # part.F90: igas
 IDUST = 7  # part.F90: idust (first large-grain, two-fluid dust species)
 #: Phantom's particle type labels (part.F90 labeltype); dust types run from 7 to 6 + maxdustlarge
-TYPE_LABELS = {0: "unknown/dead", 1: "gas", 2: "empty", 3: "boundary", 4: "star", 5: "dark matter", 6: "bulge"}
+TYPE_LABELS = {0: "unknown/dead", 1: "gas", 2: "empty", 3: "boundary", 4: "star", 5: "dark matter",
+               6: "bulge"}
 #: Phantom's default hfact of each kernel it builds (src/main/kernel_*.f90: hfact_default)
 KERNEL_HFACT = {"quintic": 1.0, "cubic": 1.2}
 IEOS = {"power-law": 3, "isothermal": 1}  # eos.f90: 3 locally isothermal c_s^2 = polyk r^-2q, 1 isothermal
@@ -213,13 +214,13 @@ def infile_options(snapshot, dump_name: str, *, star: str = "external", tmax: fl
             ("nmax", -1, "maximum number of timesteps (0=just get derivs and stop)"),
             ("nout", -1, "write dumpfile every n dtmax (-ve=ignore)"),
             ("twallmax", "000:00", "maximum wall time (hhh:mm, 000:00=ignore)"),
-            ("nfulldump", 1, "full dump every n dumps (full dumps carry velocities: dustsph import reads them)"),
+            ("nfulldump", 1, "full dump every n dumps (with velocities, as dustsph import needs)"),
             ("iverbose", 0, "verboseness of log (-1=quiet 0=default 1=allsteps 2=debug 5=max)"),
             ("dtwallmax", "024:00", "maximum wall time between dumps (hhh:mm, 000:00=ignore)")]),
         ("options controlling accuracy (Phantom's defaults; hfact: its default for the kernel)", [
             ("C_cour", 0.3, "Courant factor"), ("C_force", 0.25, "dt_force factor"),
             ("tolv", 0.01, "tolerance on v iterations in timestepping"),
-            ("hfact", KERNEL_HFACT[kernel], f"h in units of particle spacing [h = hfact(m/rho)^(1/3)], {kernel}"),
+            ("hfact", KERNEL_HFACT[kernel], f"h in units of particle spacing, {kernel} kernel"),
             ("tolh", 1e-4, "tolerance on h-rho iterations")]),
         ("shock capturing (dustsph zeta; Murray-type viscosity on all pairs if disc_viscosity)", [
             ("alpha", zeta, "MINIMUM shock viscosity parameter"),
@@ -235,7 +236,7 @@ def infile_options(snapshot, dump_name: str, *, star: str = "external", tmax: fl
         out.append(("options controlling sink particles", [
             ("isink_potential", 0, "sink potential (0=1/r,1=surf)"),
             ("h_soft_sinksink", 0.0, "softening length between sink particles"),
-            ("f_acc", 1.0, "particles < f_acc*h_acc accreted without checks (1: all inside r_acc, as dustsph)")]))
+            ("f_acc", 1.0, "particles < f_acc*h_acc accreted without checks (1: as dustsph)")]))
     ext = [("iexternalforce", 1 if star == "external" else 0, "1=star (fixed point mass at the origin)")]
     if star == "external":
         r_acc = float(phys["r_acc"])
@@ -284,7 +285,7 @@ def not_carried(snapshot, kernel: str = "quintic") -> list[str]:
     phys = _physics(_load(snapshot))
     notes = []
     if float(phys.get("omega_z", 0.0)):
-        notes.append(f"omega_z = {phys['omega_z']}: a local box's vertical gravity has no Phantom option here")
+        notes.append(f"omega_z = {phys['omega_z']}: a local box's vertical gravity has no Phantom option")
     if float(phys.get("damping", 0.0)):
         notes.append(f"damping = {phys['damping']}: Phantom's relaxation damping (idamp) is not set")
     if any(float(b) > 0 for b in phys.get("box", [0.0, 0.0, 0.0])):
@@ -293,7 +294,8 @@ def not_carried(snapshot, kernel: str = "quintic") -> list[str]:
         notes.append(f"av_switch = {phys['av_switch']}: Phantom applies beta to every approaching pair")
     ours = phys.get("kernel", "M4")
     if (ours, kernel) == ("M4", "quintic"):
-        notes.append("kernel = M4: the dusty-disc build uses the M6 quintic kernel unless made with KERNEL=cubic")
+        notes.append("kernel = M4: the dusty-disc build uses the M6 quintic kernel unless built with "
+                     "KERNEL=cubic")
     elif (ours, kernel) == ("M6", "cubic"):
         notes.append("kernel = M6: a Phantom built with KERNEL=cubic uses the M4 kernel")
     return notes
@@ -323,8 +325,8 @@ def write_infile(snapshot, dump, path=None, *, overwrite: bool = False, **option
         raise ValueError(f"{path} exists; use --force to overwrite")
     sections = infile_options(snapshot, dump.name, **options)
     version = TESTED_VERSION.split()[0]
-    lines = [f"# Runtime options file for Phantom {version} (SETUP=dustydisc), written by dustsph {__version__}",
-             "# Code units: udist = 100 au, umass = 1 M_sun, utime from G = 1 with Phantom's gg (dump header);",
+    lines = [f"# Runtime options file for Phantom {version} (SETUP=dustydisc), by dustsph {__version__}",
+             "# Code units: udist = 100 au, umass = 1 M_sun, utime from G = 1 with Phantom's gg (header);",
              "# times, masses and lengths below are the dustsph code-unit numbers.",
              f"# Run: phantom {path.name} (in this folder)"]
     for note in not_carried(snapshot, options.get("kernel", "quintic")):
@@ -378,12 +380,6 @@ def _in_float(opts: dict, key: str, path) -> float | None:
         raise ValueError(f"{path}: {key} = {opts[key]!r} is not a number") from None
 
 
-def _in_logical(opts: dict, key: str) -> bool | None:
-    if key not in opts:
-        return None
-    return opts[key].strip(".").upper().startswith("T")
-
-
 # ------------------------------------------------------------------------------------------------ import
 def _is_dustsph_snapshot(path: Path) -> bool:
     with open(path, "rb") as f:
@@ -430,7 +426,7 @@ def _fit_p(R: np.ndarray, m: np.ndarray) -> float | None:
 
 def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float | None = None,
               gas_only: bool = False, settings=()):
-    """A Phantom full dump as a dustsph :class:`~dustsph.io.Snapshot` in dustsph code units (module docstring).
+    """A Phantom full dump as a dustsph :class:`~dustsph.io.Snapshot` in dustsph code units (see the module).
 
     Parameters
     ----------
@@ -474,8 +470,8 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     prm = dict(parts.params)
     fileid = str(prm.get("file_identifier", ""))
     if not fileid.startswith("F"):
-        raise ValueError(f"{path}: not a full Phantom dump (file identifier {fileid[:40]!r}): small dumps hold "
-                         "no velocities; use a full dump (nfulldump = 1 in the .in file)")
+        raise ValueError(f"{path}: not a full Phantom dump (file identifier {fileid[:40]!r}): small dumps "
+                         "hold no velocities; use a full dump (nfulldump = 1 in the .in file)")
     missing = [c for c in ("x", "y", "z", "h", "vx", "vy", "vz") if c not in parts.columns]
     if missing:
         raise ValueError(f"{path}: the dump lacks the arrays {', '.join(missing)}")
@@ -493,16 +489,18 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     # --- particle types
     ntypes = int(prm.get("ntypes", 8))
     n_dust_types = max((ntypes - 6) // 2, 1)
-    itype = parts["itype"].to_numpy().astype(np.int64) if "itype" in parts.columns else np.full(len(parts), IGAS)
+    itype = parts["itype"].to_numpy().astype(np.int64) if "itype" in parts.columns \
+        else np.full(len(parts), IGAS)
     present = sorted(set(itype.tolist()))
     dust_types = [t for t in present if IDUST <= t < IDUST + n_dust_types]
     bad = [t for t in present if t != IGAS and t not in dust_types]
     if bad:
-        raise ValueError(f"{path}: particle type(s) {', '.join(f'{t} ({_type_label(t, n_dust_types)})' for t in bad)}"
-                         " have no dustsph counterpart; dustsph reads gas (itype 1) and one dust species (itype 7)")
+        named = ", ".join(f"{t} ({_type_label(t, n_dust_types)})" for t in bad)
+        raise ValueError(f"{path}: particle type(s) {named} have no dustsph counterpart; dustsph reads gas "
+                         "(itype 1) and one dust species (itype 7)")
     if len(dust_types) > 1:
-        raise ValueError(f"{path}: {len(dust_types)} dust species (itypes {dust_types}): a dustsph run has one "
-                         "grain size; split the dump by species first")
+        raise ValueError(f"{path}: {len(dust_types)} dust species (itypes {dust_types}): a dustsph run has "
+                         "one grain size; split the dump by species first")
     h_raw = parts["h"].to_numpy().astype(np.float64)
     species = np.where(itype == IGAS, GAS, DUST).astype(np.int8)
     mass_of = {}
@@ -513,7 +511,8 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
             raise ValueError(f"{path}: {key} = {m!r} for {int((itype == t).sum())} particles of type {t}: "
                              "must be > 0")
         mass_of[t] = m * mr
-    mass = np.array([mass_of[t] for t in present])[np.searchsorted(present, itype)] if len(itype) else np.zeros(0)
+    mass = np.array([mass_of[t] for t in present])[np.searchsorted(present, itype)] if len(itype) \
+        else np.zeros(0)
     alive = h_raw > 0
     records = {k: np.zeros(2) for k in ("accreted_mass", "escaped_mass")}
     counts = {k: np.zeros(2, dtype=np.int64) for k in ("accreted_count", "escaped_count")}
@@ -530,8 +529,9 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if all(k in prm for k in own):  # a dustsph export: its records, exactly
         for k, (rec, code) in own.items():
             records[rec][code] += float(prm[k]) * mr
-        for k, (rec, code) in {"naccr_gas": ("accreted_count", GAS), "naccr_dust": ("accreted_count", DUST),
-                               "nesc_gas": ("escaped_count", GAS), "nesc_dust": ("escaped_count", DUST)}.items():
+        own_counts = {"naccr_gas": ("accreted_count", GAS), "naccr_dust": ("accreted_count", DUST),
+                      "nesc_gas": ("escaped_count", GAS), "nesc_dust": ("escaped_count", DUST)}
+        for k, (rec, code) in own_counts.items():
             counts[rec][code] += int(prm.get(k, 0))
 
     # --- the star
@@ -566,8 +566,8 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
                          "hold (Phantom does not record of which species): counted as accreted gas")
     elif iext == 1:
         if not all(k in prm for k in own):
-            notes.append("Phantom's dumps hold no accreted mass of its external star: the accreted and escaped "
-                         "records count only the dead particles in this dump")
+            notes.append("Phantom's dumps hold no accreted mass of its external star: the accreted and "
+                         "escaped records count only the dead particles in this dump")
         M_star = _in_float(opts, "mass1", infile)
         r_acc = _in_float(opts, "accradius1", infile)
         r_acc = r_acc * lr if r_acc is not None else None
@@ -578,12 +578,14 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if r_acc_au is not None:
         r_acc = units.au_to_code(float(r_acc_au))
     if star["kind"] == "external" and (M_star is None or r_acc is None):
-        lacking = [w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc)) if v is None]
+        lacking = [w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc))
+                   if v is None]
         raise ValueError(f"{path}: iexternalforce = 1: the star's {' and '.join(lacking)} "
                          f"{'are' if len(lacking) > 1 else 'is'} in Phantom's .in file, not the dump: give "
                          "--infile RUN.in, or --m-star and --r-acc")
     if star["kind"] == "none" and (m_star is not None or r_acc_au is not None):
-        raise ValueError(f"{path}: no sink and iexternalforce = 0 (no star): --m-star/--r-acc have nothing to set")
+        raise ValueError(f"{path}: no sink and iexternalforce = 0 (no star): --m-star and --r-acc have "
+                         "nothing to set")
     if M_star is not None and not M_star > 0:
         raise ValueError(f"{path}: the star's mass {M_star!r} M_sun must be > 0")
     if r_acc is not None and not r_acc >= 0:
@@ -728,7 +730,8 @@ def _drop_dust(snap):
 
 
 def import_file(path, output, *, overwrite: bool = False, **options) -> tuple[Path, object]:
-    """Write the dustsph snapshot of a Phantom dump (:func:`read_dump`) or of a dustsph snapshot to ``output``.
+    """Write the dustsph snapshot of a Phantom dump (:func:`read_dump`) or of a dustsph snapshot to
+    ``output``.
 
     A dustsph snapshot (an HDF5 file of dustsph's schema) is read, checked and written again, without its dust
     with ``gas_only`` and with ``settings`` applied to its physics: so that a study can start from either.
@@ -765,7 +768,8 @@ def import_file(path, output, *, overwrite: bool = False, **options) -> tuple[Pa
     if _is_dustsph_snapshot(path):
         extra = {k for k in ("infile", "m_star", "r_acc_au") if options.get(k) is not None}
         if extra:
-            raise ValueError(f"{path} is a dustsph snapshot: {', '.join(sorted(extra))} apply to Phantom dumps only")
+            raise ValueError(f"{path} is a dustsph snapshot: {', '.join(sorted(extra))} apply to Phantom "
+                             "dumps only")
         snap = read_snapshot(path)
         dropped = 0
         if options.get("gas_only"):
@@ -773,9 +777,9 @@ def import_file(path, output, *, overwrite: bool = False, **options) -> tuple[Pa
         if options.get("settings"):
             physics = {**default_physics(), **(snap.config.get("physics") or {})}
             setup = dict(snap.config.get("setup") or {})
-            apply_settings(list(options["settings"]), {k: (v, "") for k, v in setup.items()
-                                                       if isinstance(v, (int, float)) and not isinstance(v, bool)},
-                           setup, physics)
+            numeric = {k: (v, "") for k, v in setup.items()
+                       if isinstance(v, (int, float)) and not isinstance(v, bool)}
+            apply_settings(list(options["settings"]), numeric, setup, physics)
             check_physics(physics)
             snap.config = {**snap.config, "physics": physics, "setup": setup}
         snap.import_summary = {"n_dust_dropped": dropped, "notes": [], "G_code": None}

@@ -1,8 +1,8 @@
-"""dustsph.phantom: the units Phantom accepts, the .in file, and Phantom dumps as dustsph snapshots (both ways).
+"""dustsph.phantom: the units Phantom accepts, the .in file, Phantom dumps as dustsph snapshots (both ways).
 
-Runs without Phantom: Phantom's G check is reproduced from its source (units.f90), and the dumps Phantom itself
-wrote are small files in tests/interop/data/phantom (README there). tests/interop/test_phantom_binary.py runs a
-real Phantom binary when one is on PATH.
+Runs without Phantom: Phantom's G check is reproduced from its source (units.f90), and the dumps Phantom
+itself wrote are small files in tests/interop/data/phantom (README there).
+tests/interop/test_phantom_binary.py runs a real Phantom binary when one is on PATH.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-try:  # pytest.importorskip, also for a sarracen that is installed but cannot import (e.g. without scikit-learn)
+try:  # pytest.importorskip, also for a sarracen that is installed but cannot import (without scikit-learn)
     import sarracen
 except ImportError as e:
     pytest.skip(f"sarracen is not importable ({e}); pip install 'dustsph[interop]'", allow_module_level=True)
@@ -31,7 +31,8 @@ DATA = Path(__file__).resolve().parent / "data" / "phantom"
 H_RTOL = 1.2e-7  # h goes through real*4 (float32 rounding 2^-24 ~ 6e-8)
 CONV_RTOL = 1e-15  # a value through one unit conversion and back (cm -> code -> cm; polyk = 2/3 RK2 -> cs0)
 AU_PHANTOM_CM, SOLARM_PHANTOM_G = 1.496e13, 1.9891e33  # Phantom physcon.f90: au, solarm
-PHYSICS_KEYS = ("eos", "q", "R0", "gravity", "M_star", "r_acc", "zeta", "r_escape", "drag_mode", "backreaction")
+PHYSICS_KEYS = ("eos", "q", "R0", "gravity", "M_star", "r_acc", "zeta", "r_escape", "drag_mode",
+                "backreaction")
 
 
 def by_id(snap):
@@ -87,7 +88,8 @@ def phantom_units_dump(snap, path, *, sink_at=(0.0, 0.0, 0.0), sink_vel=(0.0, 0.
         data["h"][i] = h
     phys = snap.config["physics"]
     sinks = {"x": [(off[0]) / lr] * n_sinks, "y": [off[1] / lr] * n_sinks, "z": [off[2] / lr] * n_sinks,
-             "m": [phys["M_star"] / mr] * n_sinks, "h": [phys["r_acc"] / lr] * n_sinks, "hsoft": [0.0] * n_sinks,
+             "m": [phys["M_star"] / mr] * n_sinks, "h": [phys["r_acc"] / lr] * n_sinks,
+             "hsoft": [0.0] * n_sinks,
              "maccreted": [0.0] * n_sinks, "spinx": [0.0] * n_sinks, "spiny": [0.0] * n_sinks,
              "spinz": [0.0] * n_sinks, "tlast": [0.0] * n_sinks, "vx": [voff[0] / vr] * n_sinks,
              "vy": [voff[1] / vr] * n_sinks, "vz": [voff[2] / vr] * n_sinks}
@@ -134,7 +136,7 @@ def test_time_ratio():
 # ------------------------------------------------------------------------------------------------ round trips
 @pytest.mark.parametrize("star", ["external", "sink"])
 def test_round_trip_dustsph_phantom_dustsph(snap1mm, tmp_path, star):
-    """dustsph -> Phantom dump -> dustsph: equal, h to float32; the star from the .in (external) or the sink."""
+    """dustsph -> Phantom dump -> dustsph: equal, h to float32; the star from the .in file or the sink."""
     dump = write_phantom(snap1mm, tmp_path / "disc_00001", star=star)
     back = read_dump(dump, infile=infile_path(dump) if star == "external" else None)
     a, b = by_id(snap1mm), by_id(back)
@@ -202,9 +204,10 @@ def test_accreted_and_killed_particles_go_to_the_records(snap1mm, tmp_path):
     assert back.initial_mass.sum() == pytest.approx(snap1mm.particles.mass.sum(), rel=1e-14)
 
 
-# ------------------------------------------------------------------------------------------------ Phantom's dumps
+# ------------------------------------------------------------------------------------------ Phantom's dumps
 def test_import_phantoms_own_disc():
-    """data/phantom/disc_00002: phantomsetup's dusty disc (sink star), two Phantom steps, in au and Phantom's M_sun."""
+    """data/phantom/disc_00002: phantomsetup's dusty disc (sink star) after two Phantom steps, in au and
+    Phantom's M_sun."""
     snap = read_dump(DATA / "disc_00002")
     p, phys, setup = snap.particles, snap.config["physics"], snap.config["setup"]
     assert (p.count(GAS), p.count(DUST)) == (200, 200)
@@ -247,7 +250,8 @@ def test_import_phantom_dump_of_an_export_with_its_infile(capsys, tmp_path):
     assert snap.grain_size_cm == pytest.approx(0.1, rel=CONV_RTOL)
     assert snap.config["physics"]["drag_mode"] == "physical" and not phys["backreaction"]
     # the same with the star given by hand
-    assert main(["import", str(DATA / "ext_00002"), "--m-star", "1", "--r-acc", "8", "-o", str(out), "--force"]) == 0
+    args = ["import", str(DATA / "ext_00002"), "--m-star", "1", "--r-acc", "8", "-o", str(out), "--force"]
+    assert main(args) == 0
     assert read_snapshot(out).config["physics"]["r_acc"] == pytest.approx(0.08, rel=1e-14)
 
 
@@ -270,7 +274,7 @@ def test_imported_disc_takes_dust_and_runs(tmp_path):
     np.testing.assert_allclose(moved, v * 0.002, rtol=0.05)  # on their orbits, a few steps on
 
 
-# ------------------------------------------------------------------------------------------------ the .in file
+# ------------------------------------------------------------------------------------------ the .in file
 def test_infile_matches_the_dump(snap1mm, tmp_path):
     dump = write_phantom(snap1mm, tmp_path / "disc_00001")
     opts = read_infile(tmp_path / "disc.in")
@@ -328,10 +332,13 @@ def test_bad_dumps_are_refused_in_one_line(snap1mm, tmp_path, capsys):
     cases = {
         "two_sinks": ({"n_sinks": 2}, "2 sink particles"),
         "boundary": ({"itype_changes": {0: 3}}, "3 (boundary)"),
-        "two_dust": ({"itype_changes": {n_gas: 8}, "header_changes": {"ntypes": np.int32(10)}}, "2 dust species"),
+        "two_dust": ({"itype_changes": {n_gas: 8}, "header_changes": {"ntypes": np.int32(10)}},
+                     "2 dust species"),
         "adiabatic": ({"header_changes": {"ieos": np.int32(2)}}, "ieos = 2"),
-        "corotating": ({"n_sinks": 0, "header_changes": {"iexternalforce": np.int32(2)}}, "iexternalforce = 2"),
-        "small": ({"header_changes": {"file_identifier": "ST:Phantom small dump"}}, "not a full Phantom dump"),
+        "corotating": ({"n_sinks": 0, "header_changes": {"iexternalforce": np.int32(2)}},
+                       "iexternalforce = 2"),
+        "small": ({"header_changes": {"file_identifier": "ST:Phantom small dump"}},
+                  "not a full Phantom dump"),
     }
     for name, (kw, msg) in cases.items():
         dump = phantom_units_dump(snap1mm, tmp_path / f"{name}_00000", **kw)

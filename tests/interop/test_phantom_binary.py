@@ -23,9 +23,9 @@ from dustsph.phantom import read_dump
 
 PHANTOM = shutil.which("phantom")
 pytestmark = pytest.mark.skipif(
-    PHANTOM is None, reason="phantom is not on PATH: build Phantom's dusty-disc set-up (make SETUP=dustydisc, "
-    "docs/phantom.md) and put its bin/ on PATH to run this test")
-pytest.importorskip("sarracen", reason="sarracen writes and reads the Phantom dumps: pip install 'dustsph[interop]'")
+    PHANTOM is None, reason="phantom is not on PATH: build Phantom's dusty-disc set-up (make "
+    "SETUP=dustydisc, docs/phantom.md) and put its bin/ on PATH to run this test")
+pytest.importorskip("sarracen", reason="sarracen writes and reads the dumps: pip install 'dustsph[interop]'")
 
 DT = 0.002  # Phantom's run [code units, the same number in both codes]
 # measured with Phantom v2026.0.1 (c524a12), both stars: the largest departure from the ballistic orbit in the
@@ -56,7 +56,8 @@ def test_phantom_continues_an_export(snapshots, tmp_path, star):
     rc, log = run_phantom(tmp_path, "disc.in")
     (tmp_path / "phantom.log").write_text(log)
     assert rc == 0, log[-3000:]
-    for bad in ("assumes G=1", "G /= 1", "forcing code units", "FATAL", "ERROR", "incomplete", "unknown variable"):
+    for bad in ("assumes G=1", "G /= 1", "forcing code units", "FATAL", "ERROR", "incomplete",
+                "unknown variable"):
         assert bad not in log, (bad, log[-3000:])
     assert not re.search(r"sink particle \w+ not found", log)  # every sink property Phantom 2026 reads
     # Phantom's own account of what it read: code units, G, grains

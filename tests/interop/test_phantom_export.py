@@ -67,8 +67,9 @@ def test_header_units_grains_and_records(snapshots, dump):
     snap = read_snapshot(snapshots["1mm"])
     prm = sarracen.read_phantom(str(dump), separate_types="all")[1].params
     assert "Phantom" in prm["file_identifier"] and prm["file_identifier"].startswith("FT")
-    # lengths and masses as dustsph's; the time unit from G = 1 with Phantom's constant (tests/interop/test_phantom.py)
-    assert prm["udist"] == units.UDIST_CM and prm["umass"] == units.UMASS_G and prm["utime"] == phantom.UTIME_S
+    # lengths and masses as dustsph's; the time unit from G = 1 with Phantom's constant (test_phantom.py)
+    assert prm["udist"] == units.UDIST_CM and prm["umass"] == units.UMASS_G
+    assert prm["utime"] == phantom.UTIME_S
     assert prm["time"] == snap.time
     assert prm["npartoftype"] == 2000 and prm["npartoftype_7"] == 2000 and prm["nparttot"] == 4000
     assert prm["ndustlarge"] == 1 and prm["ndustsmall"] == 0 and prm["idust"] == IDUST

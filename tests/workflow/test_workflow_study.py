@@ -67,7 +67,8 @@ def test_dry_run_from_an_initial_gas_snapshot(workdir, with_infile):
     del counts["setup_gas"], counts["relax_gas"]
     assert job_counts(out) == {"import_gas": 1, **counts}
     cmd = next(ln for ln in out.splitlines() if "dustsph.cli import" in ln)
-    assert f"import {PHANTOM_DATA / dump}" in cmd and "--gas-only" in cmd and "-o results/gas/relaxed.h5" in cmd
+    assert f"import {PHANTOM_DATA / dump}" in cmd and "--gas-only" in cmd
+    assert "-o results/gas/relaxed.h5" in cmd
     assert "--set zeta=0.1" in cmd and "--set av_switch=balsara" in cmd  # the study's disc viscosity
     assert ("--infile" in cmd) == with_infile
     default = run_snakemake(workdir, "-n", "-p", "--cores", "2").stdout
@@ -77,7 +78,8 @@ def test_dry_run_from_an_initial_gas_snapshot(workdir, with_infile):
 
 @pytest.mark.parametrize("text, key", [
     ("initial_gas:\n  file: no_such_dump_00000\n", "initial_gas.file = 'no_such_dump_00000': no such file"),
-    (f"initial_gas:\n  infile: {PHANTOM_DATA / 'ext.in'}\n", "initial_gas.infile is set but initial_gas.file"),
+    (f"initial_gas:\n  infile: {PHANTOM_DATA / 'ext.in'}\n",
+     "initial_gas.infile is set but initial_gas.file"),
 ])
 def test_initial_gas_errors_fail_before_any_job(workdir, text, key):
     """A wrong path is a config error, not a quiet fall-back to setup_gas and relax_gas."""

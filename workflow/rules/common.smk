@@ -62,8 +62,8 @@ def validate_config(cfg, schema):
     for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
         path = cfg["initial_gas"][k]
         if path and not os.path.isfile(path):
-            raise WorkflowError(f"config error: initial_gas.{k} = {path!r}: no such file (relative to the working "
-                                f"directory {os.getcwd()})")
+            raise WorkflowError(f"config error: initial_gas.{k} = {path!r}: no such file (relative to the "
+                                f"working directory {os.getcwd()})")
     if cfg["initial_gas"]["infile"] and not cfg["initial_gas"]["file"]:
         raise WorkflowError("config error: initial_gas.infile is set but initial_gas.file is not")
     for i, s in enumerate(cfg["dust"]["sizes"]):
