@@ -453,10 +453,10 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     ImportError
         sarracen is not installed.
     """
+    from . import setups
     from .config import apply_settings, check_physics, default_physics
     from .interop import _sarracen
     from .io import Snapshot
-    from .setups import disc as disc_setup
 
     sarracen = _sarracen()
     path = Path(path)
@@ -613,11 +613,8 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     has_dust = bool(dust_types) and not gas_only and p.count(DUST) > 0
 
     # --- physics: dustsph's disc defaults, then what the dump (and .in) define
-    physics = default_physics()
-    physics.update(disc_setup.PHYSICS)
-    for k in ("zeta", "av_beta", "av_switch"):
-        physics[k] = disc_setup.PARAMS[k][0]
-    physics["r_escape"] = units.au_to_code(disc_setup.PARAMS["r_escape_au"][0])
+    # `dustsph setup disc`'s physics (its viscosity, r_escape, eos, gravity, ...), through the set-up contract
+    physics = {**default_physics(), **setups.make("disc", ["N_gas=10"]).config["physics"]}
     if star["kind"] == "none":
         physics["gravity"] = False
     else:
