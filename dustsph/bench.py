@@ -11,7 +11,6 @@ import resource
 import time
 
 import numba
-import numpy as np
 
 from . import setups
 from .simulation import Simulation

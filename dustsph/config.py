@@ -100,12 +100,15 @@ def check_physics(physics: dict) -> Physics:
 
 
 def apply_settings(settings: list[str], table, target: dict, physics: dict | None = None) -> None:
-    """Apply ``key=value`` strings to ``target`` (fields of the dataclass ``table``, or None for none) or,
-    failing that (or with a ``physics.`` prefix), to ``physics``. Raises ValueError naming an unknown key
-    and the allowed ones."""
+    """Apply ``key=value`` strings to ``target`` (fields of the dataclass ``table``; a dict {key: value} of
+    numbers stands for a table of those keys taking numbers; None for none) or, failing that (or with a
+    ``physics.`` prefix), to ``physics``. Raises ValueError naming an unknown key and the allowed ones."""
     import dataclasses
 
-    own = [f.name for f in dataclasses.fields(table)] if table is not None else []
+    if isinstance(table, dict):
+        own = list(table)
+    else:
+        own = [f.name for f in dataclasses.fields(table)] if table is not None else []
     phys_names = [f.name for f in dataclasses.fields(Physics)]
     for item in settings or []:
         if "=" not in item:
@@ -116,7 +119,12 @@ def apply_settings(settings: list[str], table, target: dict, physics: dict | Non
             key, where = key[len("physics."):], "physics"
         else:
             where = "setup" if key in own else "physics"
-        if where == "setup":
+        if where == "setup" and isinstance(table, dict):
+            try:
+                target[key] = float(text)
+            except ValueError:
+                raise ValueError(f"--set {key}={text!r}: expected a number") from None
+        elif where == "setup":
             target[key] = parse_setting(table, key, text)
         elif physics is not None and key in phys_names:
             physics[key] = parse_setting(Physics, key, text)

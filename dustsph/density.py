@@ -202,7 +202,7 @@ def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d,
 
 
 def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0):
-    """Solve h for ``targets`` in place; returns (tree, offs, nbr) of the final gather lists.
+    """Solve h for ``targets`` in place; returns the tree (built here unless given).
 
     Raises
     ------
@@ -216,7 +216,6 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
     rsup = support(kk)
     radius = rsup * SEARCH_FACTOR * h[targets]
     todo = np.arange(len(targets))
-    offs_all = nbr_all = None
     for attempt in range(60):
         tsub = targets[todo]
         offs, nbr = gather(tree, h, tsub, radius[todo])

@@ -158,6 +158,14 @@ def check_study(cfg: dict) -> None:
         for k in ("duration", "dt_out"):
             if not _number_of(cfg[sec][k]) > 0:
                 raise ValueError(f"config error: {sec}.{k} = {cfg[sec][k]!r}: a time must be > 0")
+    initial = cfg.get("initial_gas") or {}
+    for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
+        path = initial.get(k)
+        if path and not Path(path).is_file():
+            raise ValueError(f"config error: initial_gas.{k} = {path!r}: no such file (relative to the working "
+                             f"directory {Path.cwd()})")
+    if initial.get("infile") and not initial.get("file"):
+        raise ValueError("config error: initial_gas.infile is set but initial_gas.file is not")
 
 
 def reduce_args(cfg: dict) -> str:

@@ -57,6 +57,8 @@ def _digest(obj):
 def stage_config(stage, size=None):
     """The part of the config that determines a stage's outputs (recorded in them as provenance)."""
     c = {"disc": config["disc"], "physics": config["physics"]}
+    if config["initial_gas"]["file"]:  # the gas comes from that file (rule import_gas), not from `disc`
+        c["initial_gas"] = config["initial_gas"]
     if stage in ("relax", "dust", "reduce", "figures", "summary"):
         c["relax"] = {k: v for k, v in config["relax"].items() if k != "resources"}
     if stage in ("dust", "reduce", "figures", "summary"):
@@ -99,7 +101,7 @@ def log_path(name, per_size=False):
     """Logs sit beside the outputs of their stage."""
     if per_size:
         return f"{RESULTS}/dust/{{size}}/{name}.log"
-    return f"{RESULTS}/{'gas' if name in ('setup_gas', 'relax_gas') else 'logs'}/{name}.log"
+    return f"{RESULTS}/{'gas' if name in ('setup_gas', 'relax_gas', 'import_gas') else 'logs'}/{name}.log"
 
 
 def provenance_arg(stage, rule):
