@@ -15,6 +15,7 @@ step of the final snapshot. Compare two code versions by running this with each 
 (``PYTHONPATH=/path/to/other/checkout python benchmarks/bitwise.py OUT``); equal hashes mean bitwise equal
 final states.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -56,10 +57,35 @@ def _final(rundir: Path) -> Path:
 
 
 def case_disc(out: Path) -> Path:
-    _cli("setup", "disc", "--set", "N_gas=25000", "--set", "R_in_au=5", "--set", "r_acc_au=4",
-         "--set", "H_over_R=0.05", "--set", "seed=42", "--force", "-o", out / "disc_gas.h5")
+    _cli(
+        "setup",
+        "disc",
+        "--set",
+        "N_gas=25000",
+        "--set",
+        "R_in_au=5",
+        "--set",
+        "r_acc_au=4",
+        "--set",
+        "H_over_R=0.05",
+        "--set",
+        "seed=42",
+        "--force",
+        "-o",
+        out / "disc_gas.h5",
+    )
     _cli("add-dust", out / "disc_gas.h5", "--grain-size", "1mm", "-o", out / "disc_ic.h5")
-    _cli("run", out / "disc_ic.h5", "--duration", "100yr", "--dt-out", "50yr", "--quiet", "-o", out / "disc_run")
+    _cli(
+        "run",
+        out / "disc_ic.h5",
+        "--duration",
+        "100yr",
+        "--dt-out",
+        "50yr",
+        "--quiet",
+        "-o",
+        out / "disc_run",
+    )
     return _final(out / "disc_run")
 
 
@@ -68,26 +94,86 @@ def case_tiny(out: Path) -> list[Path]:
     work = out / "tiny"
     work.mkdir(exist_ok=True)
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(repo / "Snakefile"), "--cores", "2",
-                    "--configfile", str(repo / "tests/workflow/tiny.yaml"), "--config", f"results={work}/results",
-                    "--directory", str(work), "--quiet", "all"],
-                   check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "snakemake",
+            "--snakefile",
+            str(repo / "Snakefile"),
+            "--cores",
+            "2",
+            "--configfile",
+            str(repo / "tests/workflow/tiny.yaml"),
+            "--config",
+            f"results={work}/results",
+            "--directory",
+            str(work),
+            "--quiet",
+            "all",
+        ],
+        check=True,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     return sorted((work / "results" / "dust").glob("*/final.h5"))
 
 
 def case_dustybox(out: Path) -> Path:
-    _cli("setup", "dustybox", "--set", "n_x=8", "--set", "dust_to_gas=1", "--set", "K=2", "--force",
-         "-o", out / "box_ic.h5")
-    _cli("run", out / "box_ic.h5", "--duration", "1.0", "--dt-out", "0.5", "--backreaction", "on", "--quiet",
-         "-o", out / "box_run")
+    _cli(
+        "setup",
+        "dustybox",
+        "--set",
+        "n_x=8",
+        "--set",
+        "dust_to_gas=1",
+        "--set",
+        "K=2",
+        "--force",
+        "-o",
+        out / "box_ic.h5",
+    )
+    _cli(
+        "run",
+        out / "box_ic.h5",
+        "--duration",
+        "1.0",
+        "--dt-out",
+        "0.5",
+        "--backreaction",
+        "on",
+        "--quiet",
+        "-o",
+        out / "box_run",
+    )
     return _final(out / "box_run")
 
 
 def case_settling(out: Path) -> Path:
-    _cli("setup", "settling", "--set", "grain_size_cm=0.01", "--set", "n_xy=8", "--force",
-         "-o", out / "settle_ic.h5")
+    _cli(
+        "setup",
+        "settling",
+        "--set",
+        "grain_size_cm=0.01",
+        "--set",
+        "n_xy=8",
+        "--force",
+        "-o",
+        out / "settle_ic.h5",
+    )
     # 0.5 / Omega at R0 = 100 au: Omega = 1 code unit
-    _cli("run", out / "settle_ic.h5", "--duration", "0.5", "--dt-out", "0.25", "--quiet", "-o", out / "settle_run")
+    _cli(
+        "run",
+        out / "settle_ic.h5",
+        "--duration",
+        "0.5",
+        "--dt-out",
+        "0.25",
+        "--quiet",
+        "-o",
+        out / "settle_run",
+    )
     return _final(out / "settle_run")
 
 

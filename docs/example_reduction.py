@@ -25,7 +25,9 @@ import numpy as np
 import xarray as xr
 
 ap = argparse.ArgumentParser(description="plot a dustsph reduction")
-ap.add_argument("netcdf", nargs="?", default="results/reduce/1mm.nc", help="a reduction (results/reduce/SIZE.nc)")
+ap.add_argument(
+    "netcdf", nargs="?", default="results/reduce/1mm.nc", help="a reduction (results/reduce/SIZE.nc)"
+)
 ap.add_argument("-o", "--output", default="example_reduction.png", help="the figure to write")
 args = ap.parse_args(sys.argv[1:] if __name__ == "__main__" else [])
 

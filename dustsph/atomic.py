@@ -5,6 +5,7 @@ error the file is flushed to disk (fsync) and renamed over the destination (and 
 otherwise the temporary file is removed and the destination is left as it was. A killed writer leaves at
 most a hidden ``.NAME.tmpPID`` file, never a half-written file under the final name.
 """
+
 from __future__ import annotations
 
 import os

@@ -21,6 +21,7 @@ continues as a free two-fluid grain with its current velocity) where t_s > 2 dra
 changes carrier when |delta| exceeds its h or its carrier is accreted or escapes.
 Only without backreaction (BF05): the grains are then passive and the gas does not see the scheme.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -163,7 +164,8 @@ class Carriers:
     :meth:`dustsph.state.State.take`), the attachment decisions after each evaluation, the placement after
     drifts and kicks, and the restart data (carriers by particle id).
 
-    ``on``: the run uses carried grains (``drag_attach`` > 0, implicit drag without backreaction, dust present).
+    ``on``: the run uses carried grains (``drag_attach`` > 0, implicit drag without backreaction, dust
+    present).
     """
 
     def __init__(self, state, box, on: bool, extra: dict | None = None):
@@ -235,8 +237,9 @@ class Carriers:
         dt_lim = np.ascontiguousarray(dt_limit, dtype=np.float64)
         flag = np.empty(len(targets), np.int8)
         cr = s.carrier_row
-        ndrop, nnew = select(targets, p.species, s.trace, dt_lim, float(drag_attach), cr, s.delta, p.h, s.acc,
-                             s.w, flag)
+        ndrop, nnew = select(
+            targets, p.species, s.trace, dt_lim, float(drag_attach), cr, s.delta, p.h, s.acc, s.w, flag
+        )
         if nnew:
             rows = np.nonzero(flag == 3)[0]  # rows of the CSR lists: the lists are in the order of targets
             d = targets[rows]
@@ -257,8 +260,17 @@ class Carriers:
         grains = self.attached()
         if len(grains):
             s = self.state
-            place(grains, s.carrier_row, s.p.pos, s.p.vel, s.delta, s.w, self.box, 0.0 if dt is None else float(dt),
-                  dt is not None)
+            place(
+                grains,
+                s.carrier_row,
+                s.p.pos,
+                s.p.vel,
+                s.delta,
+                s.w,
+                self.box,
+                0.0 if dt is None else float(dt),
+                dt is not None,
+            )
 
     def detach_from(self, lost: np.ndarray) -> None:
         """The grains carried by the particles of rows ``lost`` (accreted or escaped) continue free, and lost
@@ -277,4 +289,8 @@ class Carriers:
         if not self.on:
             return {}
         s = self.state
-        return {"carrier_id": self.carrier_id[order], "carrier_delta": s.delta[order], "carrier_w": s.w[order]}
+        return {
+            "carrier_id": self.carrier_id[order],
+            "carrier_delta": s.delta[order],
+            "carrier_w": s.w[order],
+        }

@@ -1,8 +1,10 @@
-"""``dustsph bench``: time of each phase per step (neighbours, density, forces, drag, gravity), particle updates
+"""``dustsph bench``: time of each phase per step (neighbours, density, forces, drag, gravity), particle
+updates
 per second and neighbour pairs per second, for a uniform box and a BF05-like disc (Sigma ~ R^-1.5 from 0.5
 to 300 au, h spanning a factor ~1000), at 1 and 2 threads. numba compilation is done first on a small
 problem and reported apart, so it never enters the timings.
 """
+
 from __future__ import annotations
 
 import json
@@ -24,7 +26,9 @@ def _problem(kind: str, n: int):
 
 
 def _time_steps(snap, steps: int) -> dict:
-    sim = Simulation(snap, {"time_stepping": "global"})  # per-step phase costs of full evaluations (BF05 step)
+    sim = Simulation(
+        snap, {"time_stepping": "global"}
+    )  # per-step phase costs of full evaluations (BF05 step)
     for k in sim.timers:
         sim.timers[k] = 0.0
     dt = sim.timestep()
@@ -39,10 +43,17 @@ def _time_steps(snap, steps: int) -> dict:
     if sim.phys.gravity:  # cost of one orbit at 100 au with the global (BF05) step
         steps_orbit = 2 * math.pi / dt
         out = {"dt": dt, "steps_per_orbit_100au": steps_orbit, "wall_per_orbit_s": steps_orbit * wall / steps}
-    return {**out, "N": n, "steps": steps, "wall_per_step_s": wall / steps,
-            "phases_per_step_s": {k: v / steps for k, v in sim.timers.items()},
-            "particle_updates_per_s": n * steps / wall, "pairs_per_s": pairs * steps / wall,
-            "neighbours_mean": pairs / n, "h_max_over_min": float(h.max() / h.min())}
+    return {
+        **out,
+        "N": n,
+        "steps": steps,
+        "wall_per_step_s": wall / steps,
+        "phases_per_step_s": {k: v / steps for k, v in sim.timers.items()},
+        "particle_updates_per_s": n * steps / wall,
+        "pairs_per_s": pairs * steps / wall,
+        "neighbours_mean": pairs / n,
+        "h_max_over_min": float(h.max() / h.min()),
+    }
 
 
 def main(args) -> None:
@@ -68,12 +79,19 @@ def main(args) -> None:
                 out["runs"].append(r)
                 if not args.json:
                     ph = " ".join(f"{k} {1e3 * v:.1f}" for k, v in r["phases_per_step_s"].items())
-                    print(f"{kind:4s} N={r['N']:>7d} threads={nt}: {1e3 * r['wall_per_step_s']:8.1f} ms/step "
-                          f"[{ph} ms] {r['particle_updates_per_s']:9.0f} updates/s "
-                          f"{r['pairs_per_s']:.3g} pairs/s, {r['neighbours_mean']:.0f} nbrs, "
-                          f"h max/min {r['h_max_over_min']:.0f}"
-                          + (f"; one orbit at 100 au = {r['steps_per_orbit_100au']:.0f} global steps "
-                             f"~ {r['wall_per_orbit_s'] / 3600:.2f} h" if "dt" in r else ""), flush=True)
+                    print(
+                        f"{kind:4s} N={r['N']:>7d} threads={nt}: {1e3 * r['wall_per_step_s']:8.1f} ms/step "
+                        f"[{ph} ms] {r['particle_updates_per_s']:9.0f} updates/s "
+                        f"{r['pairs_per_s']:.3g} pairs/s, {r['neighbours_mean']:.0f} nbrs, "
+                        f"h max/min {r['h_max_over_min']:.0f}"
+                        + (
+                            f"; one orbit at 100 au = {r['steps_per_orbit_100au']:.0f} global steps "
+                            f"~ {r['wall_per_orbit_s'] / 3600:.2f} h"
+                            if "dt" in r
+                            else ""
+                        ),
+                        flush=True,
+                    )
     numba.set_num_threads(maxthreads)
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     if args.json:

@@ -1,8 +1,11 @@
-"""``dustsph bench disc``: time to solution on BF05's disc, the configuration of the production-code reference in
+"""``dustsph bench disc``: time to solution on BF05's disc, the configuration of the production-code reference
+in
 the speed issue (Phantom 2026.0.1 on this machine kind: two-fluid dust, explicit drag, individual steps):
 
-25 000 gas + 25 000 dust particles (1 mm grains of 1 g/cm^3 on top of the gas), Sigma ~ R^-1.5 and c_s ~ R^-0.375,
-H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved from the set-up (no relaxation)
+25 000 gas + 25 000 dust particles (1 mm grains of 1 g/cm^3 on top of the gas), Sigma ~ R^-1.5 and c_s ~
+R^-0.375,
+H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved from the set-up (no
+relaxation)
 
 - R_in = 5 au for 100 yr (reference: 113 s wall on 2 threads, 4.9 million particle updates, 22 500 updates per
   second per core, 12-14 time-step bins, 46 MB);
@@ -11,16 +14,19 @@ H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved
 
 A particle update is one particle receiving new density and forces at its own step. Each case runs in a fresh
 process (so that its peak RSS is its own) after numba's compilation, done on a small disc first and reported
-apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak RSS,
+apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak
+RSS,
 and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top level
 (``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``)
 and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` holds the parallel efficiency
 of a trivially parallel compute loop and of a random gather on this machine (:func:`machine_ceiling`), the
-bound of any code's loops here. Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps,
+bound of any code's loops here. Each case also gives the cost of one orbit at 100 au (``orbit_100au``:
+substeps,
 particle updates, wall time), measured when the run covers 1000 yr and scaled from the run otherwise.
 With ``--repeat N`` every case runs N times (the thread counts alternating) and the fastest run is reported,
 the walls of all under ``wall_s_runs``: on a shared machine the fastest is the least disturbed.
 """
+
 from __future__ import annotations
 
 import json
@@ -30,9 +36,16 @@ import queue
 import resource
 import time
 
-REFERENCE = {5.0: {"wall_s": 113.0, "particle_updates": 4.9e6, "updates_per_s_per_core": 22500.0,
-                   "simulated_yr": 100.0, "peak_rss_mb": 46.0},
-             0.5: {"wall_s_per_yr": 447.0}}
+REFERENCE = {
+    5.0: {
+        "wall_s": 113.0,
+        "particle_updates": 4.9e6,
+        "updates_per_s_per_core": 22500.0,
+        "simulated_yr": 100.0,
+        "peak_rss_mb": 46.0,
+    },
+    0.5: {"wall_s_per_yr": 447.0},
+}
 
 
 def _ic(n_gas: int, r_in: float, seed: int = 42):
@@ -94,26 +107,46 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
             bins_used.update(np.unique(sim.state.bins).tolist())
             substeps += sim.blocks.substeps
     wall = time.perf_counter() - wall0
-    r = {"R_in_au": r_in, "N_gas": n_gas, "N_dust": n_gas, "time_stepping": stepping, "threads": threads,
-         "simulated_yr": years, "wall_s": wall, "particle_updates": int(sim.updates),
-         "updates_per_s_per_core": sim.updates / wall / threads, "cycles": cycles, "substeps": substeps,
-         "yr_per_wall_hour": years / wall * 3600.0, "wall_s_per_yr": wall / years,
-         "bins_used": sorted(bins_used), "n_bins": len(bins_used),
-         "bin_histogram_last_cycle": np.bincount(sim.state.bins).tolist() if stepping == "block" else [],
-         "phases_s": {k: round(v, 3) for k, v in sim.timers.items()},
-         "woken": int(sim.stats.get("woken", 0)), "compile_or_cache_load_s": compile_s,
-         "accreted": sim.snap.accreted_count.tolist(), "escaped": sim.snap.escaped_count.tolist(),
-         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, "physics": physics}
+    r = {
+        "R_in_au": r_in,
+        "N_gas": n_gas,
+        "N_dust": n_gas,
+        "time_stepping": stepping,
+        "threads": threads,
+        "simulated_yr": years,
+        "wall_s": wall,
+        "particle_updates": int(sim.updates),
+        "updates_per_s_per_core": sim.updates / wall / threads,
+        "cycles": cycles,
+        "substeps": substeps,
+        "yr_per_wall_hour": years / wall * 3600.0,
+        "wall_s_per_yr": wall / years,
+        "bins_used": sorted(bins_used),
+        "n_bins": len(bins_used),
+        "bin_histogram_last_cycle": np.bincount(sim.state.bins).tolist() if stepping == "block" else [],
+        "phases_s": {k: round(v, 3) for k, v in sim.timers.items()},
+        "woken": int(sim.stats.get("woken", 0)),
+        "compile_or_cache_load_s": compile_s,
+        "accreted": sim.snap.accreted_count.tolist(),
+        "escaped": sim.snap.escaped_count.tolist(),
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "physics": physics,
+    }
     # one orbit at 100 au (1000 yr, BF05's unit of time): measured when the run covers it, else scaled
     scale = 1000.0 / years
-    r["orbit_100au"] = {"substeps": substeps * scale if stepping == "block" else cycles * scale,
-                        "particle_updates": sim.updates * scale, "wall_s": wall * scale,
-                        "measured_over_yr": years, "scaled": years < 1000.0}
+    r["orbit_100au"] = {
+        "substeps": substeps * scale if stepping == "block" else cycles * scale,
+        "particle_updates": sim.updates * scale,
+        "wall_s": wall * scale,
+        "measured_over_yr": years,
+        "scaled": years < 1000.0,
+    }
     queue.put(r)
 
 
-def run_case(n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block",
-             physics: dict | None = None) -> dict:
+def run_case(
+    n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block", physics: dict | None = None
+) -> dict:
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q, physics))
@@ -193,10 +226,12 @@ def machine_ceiling(threads: list[int]) -> dict | None:
         proc.start()
         res[t] = q.get(timeout=300)
         proc.join()
-    return {"threads": nt,
-            "compute_efficiency": res[1]["compute_s"] / (nt * res[nt]["compute_s"]),
-            "gather_efficiency": res[1]["gather_s"] / (nt * res[nt]["gather_s"]),
-            "runs": [res[1], res[nt]]}
+    return {
+        "threads": nt,
+        "compute_efficiency": res[1]["compute_s"] / (nt * res[nt]["compute_s"]),
+        "gather_efficiency": res[1]["gather_s"] / (nt * res[nt]["gather_s"]),
+        "runs": [res[1], res[nt]],
+    }
 
 
 def _describe(r: dict) -> str:
@@ -204,25 +239,32 @@ def _describe(r: dict) -> str:
     ph = ", ".join(f"{k} {v:.1f}" for k, v in r["phases_s"].items())
     o = r["orbit_100au"]
     block = r["time_stepping"] == "block"
-    lines = [f"disc R_in = {r['R_in_au']:g} au, {r['N_gas']} gas + {r['N_dust']} dust, {r['simulated_yr']:g} yr, "
-             f"{r['time_stepping']} steps, {r['threads']} threads:",
-             f"  wall {r['wall_s']:.1f} s ({r['yr_per_wall_hour']:.0f} yr per wall hour), "
-             f"{r['particle_updates']:,} particle updates, {r['updates_per_s_per_core']:,.0f} per s per core",
-             f"  {r['cycles']} cycles, {r['substeps']} substeps, bins used {r['bins_used']} "
-             f"(last cycle {r['bin_histogram_last_cycle']}), woken {r['woken']}",
-             f"  one orbit at 100 au (1000 yr): {o['substeps']:,.0f} {'substeps' if block else 'steps'}, "
-             f"{o['particle_updates']:,.0f} particle updates, {o['wall_s'] / 60:.1f} min wall"
-             + (f" (scaled from {r['simulated_yr']:g} yr)" if o["scaled"] else ""),
-             f"  phases [s]: {ph}", f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
-             f"{r['compile_or_cache_load_s']:.1f} s (excluded)"]
+    lines = [
+        f"disc R_in = {r['R_in_au']:g} au, {r['N_gas']} gas + {r['N_dust']} dust, {r['simulated_yr']:g} yr, "
+        f"{r['time_stepping']} steps, {r['threads']} threads:",
+        f"  wall {r['wall_s']:.1f} s ({r['yr_per_wall_hour']:.0f} yr per wall hour), "
+        f"{r['particle_updates']:,} particle updates, {r['updates_per_s_per_core']:,.0f} per s per core",
+        f"  {r['cycles']} cycles, {r['substeps']} substeps, bins used {r['bins_used']} "
+        f"(last cycle {r['bin_histogram_last_cycle']}), woken {r['woken']}",
+        f"  one orbit at 100 au (1000 yr): {o['substeps']:,.0f} {'substeps' if block else 'steps'}, "
+        f"{o['particle_updates']:,.0f} particle updates, {o['wall_s'] / 60:.1f} min wall"
+        + (f" (scaled from {r['simulated_yr']:g} yr)" if o["scaled"] else ""),
+        f"  phases [s]: {ph}",
+        f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
+        f"{r['compile_or_cache_load_s']:.1f} s (excluded)",
+    ]
     if len(r.get("wall_s_runs", [])) > 1:
         lines.insert(2, "  fastest of " + ", ".join(f"{w:.1f}" for w in r["wall_s_runs"]) + " s")
     if "wall_s" in ref:
-        lines.append(f"  reference (Phantom, same machine kind, 2 threads): {ref['wall_s']:.0f} s, "
-                     f"{ref['particle_updates']:.2g} updates, {ref['updates_per_s_per_core']:,.0f} per s per core")
+        lines.append(
+            f"  reference (Phantom, same machine kind, 2 threads): {ref['wall_s']:.0f} s, "
+            f"{ref['particle_updates']:.2g} updates, {ref['updates_per_s_per_core']:,.0f} per s per core"
+        )
     if "wall_s_per_yr" in ref:
-        lines.append(f"  reference (Phantom): {ref['wall_s_per_yr']:.0f} s per simulated year "
-                     f"({3600 / ref['wall_s_per_yr']:.1f} yr per wall hour); here {r['wall_s_per_yr']:.2f} s")
+        lines.append(
+            f"  reference (Phantom): {ref['wall_s_per_yr']:.0f} s per simulated year "
+            f"({3600 / ref['wall_s_per_yr']:.1f} yr per wall hour); here {r['wall_s_per_yr']:.2f} s"
+        )
     return "\n".join(lines)
 
 
@@ -260,16 +302,30 @@ def main(args) -> None:
             for c in rows:
                 if one and c["threads"] > 1:
                     eff = one[0]["wall_s"] / (c["wall_s"] * c["threads"])
-                    print(f"R_in = {r_in:g} au: parallel efficiency 1 -> {c['threads']} threads {100 * eff:.0f} %")
+                    print(
+                        f"R_in = {r_in:g} au: parallel efficiency 1 -> {c['threads']} threads "
+                        f"{100 * eff:.0f} %"
+                    )
         if ceiling:
-            print(f"this machine, 1 -> {ceiling['threads']} threads: a trivially parallel compute loop "
-                  f"{100 * ceiling['compute_efficiency']:.0f} %, a random gather "
-                  f"{100 * ceiling['gather_efficiency']:.0f} % (the ceiling of any code's parallel loops here)")
+            print(
+                f"this machine, 1 -> {ceiling['threads']} threads: a trivially parallel compute loop "
+                f"{100 * ceiling['compute_efficiency']:.0f} %, a random gather "
+                f"{100 * ceiling['gather_efficiency']:.0f} % (the ceiling of any code's parallel loops here)"
+            )
     if args.json:
         five = [c for c in cases if c["R_in_au"] == 5.0] or cases
         main_case = max(five, key=lambda c: c["threads"])  # the 2-thread figures of the targets
-        out = {k: main_case[k] for k in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads",
-                                         "peak_rss_mb", "simulated_yr")}
+        out = {
+            k: main_case[k]
+            for k in (
+                "wall_s",
+                "particle_updates",
+                "updates_per_s_per_core",
+                "threads",
+                "peak_rss_mb",
+                "simulated_yr",
+            )
+        }
         out["cases"] = cases
         out["machine_ceiling"] = ceiling
         out["reference"] = {str(k): v for k, v in REFERENCE.items()}

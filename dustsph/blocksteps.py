@@ -5,6 +5,7 @@ more than one bin above a neighbour, and an inactive neighbour that would be is 
 :class:`BlockScheduler` owns the bins and ticks (state arrays ``bins``, ``tick0``, ``tick1``, kept aligned by
 the state) and the particles lost during a cycle; :meth:`BlockScheduler.advance` runs one cycle.
 """
+
 from __future__ import annotations
 
 import math
@@ -158,8 +159,10 @@ class BlockScheduler:
         prev = np.full(len(dt), -1, np.int64) if prev is None else np.ascontiguousarray(prev, dtype=np.int64)
         b, bad = _bins_of(dt, float(DT), prev, int(T), 1 << MAX_BIN, MAX_BIN)
         if bad >= 0:
-            raise SimulationError(f"t={self.sim.time:.6g}: particle needs a step {dt[bad]:.3g} below "
-                                  f"DT / 2^{MAX_BIN} (DT = {DT:.3g}); set dt_max to shorten the cycle")
+            raise SimulationError(
+                f"t={self.sim.time:.6g}: particle needs a step {dt[bad]:.3g} below "
+                f"DT / 2^{MAX_BIN} (DT = {DT:.3g}); set dt_max to shorten the cycle"
+            )
         return b
 
     def limit(self, active: np.ndarray, bins: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -5,6 +5,7 @@ The usual case (everything finite) costs one compiled pass over all the arrays, 
 serial for few (a thread wake-up costs more than a short pass); the per-array search runs only to name a
 particle that failed.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -94,8 +95,10 @@ def check_finite(p, acc, rows, where: str, time: float, nstep: int, state_only: 
     for name, arr in arrays:
         i = first_nonfinite(arr.reshape(len(arr), -1), rows)
         if i >= 0:
-            raise SimulationError(f"t={time:.6g} step {nstep}: {name} of particle id "
-                                  f"{int(p.ids[i])} is not finite after {where}")
+            raise SimulationError(
+                f"t={time:.6g} step {nstep}: {name} of particle id "
+                f"{int(p.ids[i])} is not finite after {where}"
+            )
 
 
 @nb.njit(cache=True, parallel=True)
@@ -115,7 +118,9 @@ def scan_drifted(pos, vel, rows, r_in, r_out):
         r2 = x * x + y * y + z * z
         if r2 < r_in2 or r2 > r_out2:
             n_out += 1
-        if not (np.isfinite(r2) and np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1]) and np.isfinite(vel[i, 2])):
+        if not (
+            np.isfinite(r2) and np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1]) and np.isfinite(vel[i, 2])
+        ):
             n_bad += 1
     return n_out, n_bad
 

@@ -6,6 +6,7 @@ Errors in the input (unknown parameter, bad value, a file that is not a snapshot
 ``dustsph: error: ...`` and exit with code 2, without touching existing outputs; a run that stops on
 NaN/inf or an h that does not converge exits with code 3.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -37,7 +38,9 @@ def _print_table(title: str, table) -> None:
     print(title)
     for row in describe(table):
         bf05 = f" (BF05: {row['bf05']})" if row["bf05"] is not None else ""
-        print(f"  {row['name']:<20} {row['default']!r:<14} {row['doc']} [{row['unit']}; {row['allowed']}]{bf05}")
+        print(
+            f"  {row['name']:<20} {row['default']!r:<14} {row['doc']} [{row['unit']}; {row['allowed']}]{bf05}"
+        )
 
 
 def _cmd_list(args):
@@ -74,8 +77,15 @@ def _cmd_run(args):
         raise ValueError("give --tmax (end time) or --duration")
     dt_out = parse_time(args.dt_out)
     del ic
-    final = run(args.ic, args.output, tmax=tmax, dt_out=dt_out, duration=duration,
-                physics_overrides=_physics_overrides(args), echo=not args.quiet)
+    final = run(
+        args.ic,
+        args.output,
+        tmax=tmax,
+        dt_out=dt_out,
+        duration=duration,
+        physics_overrides=_physics_overrides(args),
+        echo=not args.quiet,
+    )
     print(final)
 
 
@@ -90,8 +100,14 @@ def _cmd_relax(args):
         raise ValueError(f"{args.ic} holds dust; relax evolves a gas-only disc")
     out = Path(args.output)
     rundir = Path(args.rundir) if args.rundir else out.with_suffix("").with_name(out.stem + "_run")
-    final = run(args.ic, rundir, duration=parse_time(args.duration), dt_out=parse_time(args.dt_out),
-                physics_overrides=_physics_overrides(args), echo=not args.quiet)
+    final = run(
+        args.ic,
+        rundir,
+        duration=parse_time(args.duration),
+        dt_out=parse_time(args.dt_out),
+        physics_overrides=_physics_overrides(args),
+        echo=not args.quiet,
+    )
     atomic_copy(final, out)
     print(out)
 
@@ -104,8 +120,10 @@ def _cmd_add_dust(args):
     snap = read_snapshot(args.relaxed)
     new = add_dust(snap, args.grain_size, args.dust_fraction, args.grain_density)
     write_snapshot(out, new)
-    print(f"added {new.particles.count(1)} dust particles of {new.config['dust']['grain_label']} "
-          f"({new.grain_size_cm:g} cm) -> {out}")
+    print(
+        f"added {new.particles.count(1)} dust particles of {new.config['dust']['grain_label']} "
+        f"({new.grain_size_cm:g} cm) -> {out}"
+    )
 
 
 def _cmd_info(args):
@@ -118,17 +136,33 @@ def _cmd_info(args):
         print(f"{path}: dustsph snapshot (schema 1, written by dustsph {s.written_by})")
         print(f"  time      {s.time:.8g} code = {units.code_to_yr(s.time):.6g} yr   step {s.step}")
         print(f"  gas       {p.count(0):>9d} particles  mass {m[0]:.6g} M_sun")
-        print(f"  dust      {p.count(1):>9d} particles  mass {m[1]:.6g} M_sun"
-              + (f"  grain size {units.format_length_cm(s.grain_size_cm)} ({s.grain_size_cm:g} cm), "
-                 f"rho_int {s.grain_density_gcc:g} g/cm^3" if s.grain_size_cm else ""))
-        print(f"  accreted  {s.accreted_count.tolist()} particles, {s.accreted_mass.tolist()} M_sun (gas, dust)")
-        print(f"  escaped   {s.escaped_count.tolist()} particles, {s.escaped_mass.tolist()} M_sun (gas, dust)")
+        print(
+            f"  dust      {p.count(1):>9d} particles  mass {m[1]:.6g} M_sun"
+            + (
+                f"  grain size {units.format_length_cm(s.grain_size_cm)} ({s.grain_size_cm:g} cm), "
+                f"rho_int {s.grain_density_gcc:g} g/cm^3"
+                if s.grain_size_cm
+                else ""
+            )
+        )
+        print(
+            f"  accreted  {s.accreted_count.tolist()} particles, {s.accreted_mass.tolist()} M_sun (gas, dust)"
+        )
+        print(
+            f"  escaped   {s.escaped_count.tolist()} particles, {s.escaped_mass.tolist()} M_sun (gas, dust)"
+        )
         bal = np.abs(m + s.accreted_mass + s.escaped_mass - s.initial_mass).max()
         print(f"  mass balance |particles + accreted + escaped - initial| = {bal:.3e}")
-        print(f"  units     mass {units.UMASS_G:.6e} g, length {units.UDIST_CM:.6e} cm, time {units.UTIME_S:.6e} s "
-              f"({units.UTIME_YR:.4f} yr)")
+        print(
+            f"  units     mass {units.UMASS_G:.6e} g, length {units.UDIST_CM:.6e} cm, "
+            f"time {units.UTIME_S:.6e} s "
+            f"({units.UTIME_YR:.4f} yr)"
+        )
         if args.config:
-            print("  config    " + json.dumps(s.config, indent=2, sort_keys=True).replace("\n", "\n            "))
+            print(
+                "  config    "
+                + json.dumps(s.config, indent=2, sort_keys=True).replace("\n", "\n            ")
+            )
         else:
             print(f"  config    {json.dumps(s.config, sort_keys=True)[:400]}")
 
@@ -152,8 +186,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("setup", help="make initial conditions")
     s.add_argument("problem", help="sod, box, dustybox, dustywave, settling, disc")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="set a problem or physics parameter (see `dustsph params PROBLEM`)")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a problem or physics parameter (see `dustsph params PROBLEM`)",
+    )
     s.add_argument("-o", "--output", required=True)
     s.add_argument("--force", action="store_true", help="overwrite an existing output")
     s.set_defaults(func=_cmd_setup)
@@ -170,24 +209,33 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", required=True, metavar="RUNDIR")
     s.add_argument("--drag", choices=["implicit", "explicit"])
     s.add_argument("--backreaction", choices=["on", "off"])
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter")
+    s.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter"
+    )
     s.add_argument("--quiet", action="store_true", help="log to RUNDIR/run.log only")
     s.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("relax", help="evolve a gas-only disc and write the relaxed state")
     s.add_argument("ic")
-    s.add_argument("--duration", default="8orbits", help="relaxation time (default 8orbits = 8 orbits at 100 au)")
+    s.add_argument(
+        "--duration", default="8orbits", help="relaxation time (default 8orbits = 8 orbits at 100 au)"
+    )
     s.add_argument("--dt-out", default="1orbit", help="snapshot interval in the run directory")
     s.add_argument("--rundir", help="where the relaxation snapshots go (default: OUTPUT stem + _run)")
     s.add_argument("-o", "--output", required=True, help="relaxed snapshot")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter")
+    s.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter"
+    )
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=_cmd_relax)
 
     s = sub.add_parser("add-dust", help="put dust particles on top of the gas of a relaxed snapshot")
     s.add_argument("relaxed")
-    s.add_argument("--grain-size", required=True, help="grain radius with unit: 1um, 100um, 1mm, 10cm, 1m, 10m "
-                   "(a plain number is cm)")
+    s.add_argument(
+        "--grain-size",
+        required=True,
+        help="grain radius with unit: 1um, 100um, 1mm, 10cm, 1m, 10m (a plain number is cm)",
+    )
     s.add_argument("--dust-fraction", type=float, default=0.01, help="dust mass / total mass (BF05: 0.01)")
     s.add_argument("--grain-density", type=float, default=1.0, help="intrinsic grain density [g/cm^3]")
     s.add_argument("-o", "--output", required=True)
@@ -198,10 +246,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--config", action="store_true", help="print the full stored configuration")
     s.set_defaults(func=_cmd_info)
 
-    s = sub.add_parser("bench", help="benchmark the SPH phases (core) or the time to solution on BF05's disc (disc)",
-                       description="core: phase timings per step for a box and a disc, 1 and 2 threads. disc: the "
-                       "production-code reference configuration (25 000 gas + 25 000 dust, 1 mm), R_in = 5 au "
-                       "for 100 yr and R_in = 0.5 au for a few years, from the set-up.")
+    s = sub.add_parser(
+        "bench",
+        help="benchmark the SPH phases (core) or the time to solution on BF05's disc (disc)",
+        description="core: phase timings per step for a box and a disc, 1 and 2 threads. disc: the "
+        "production-code reference configuration (25 000 gas + 25 000 dust, 1 mm), R_in = 5 au "
+        "for 100 yr and R_in = 0.5 au for a few years, from the set-up.",
+    )
     s.add_argument("problem", nargs="?", default="core", choices=["core", "disc"])
     s.add_argument("--sizes", default="25000,160000", help="core: particle numbers")
     s.add_argument("--threads", default=None, help="comma-separated thread counts (core: 1,2; disc: 2)")
@@ -211,10 +262,19 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--years-inner", type=float, default=10.0, help="disc: simulated years for R_in < 1 au")
     s.add_argument("--n-gas", type=int, default=25000, help="disc: gas particles (as many dust)")
     s.add_argument("--time-stepping", default="block", choices=["block", "global"], help="disc: step scheme")
-    s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25")
-    s.add_argument("--repeat", type=int, default=1,
-                   help="disc: runs per case, the fastest reported (a shared machine's load varies)")
+    s.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25",
+    )
+    s.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="disc: runs per case, the fastest reported (a shared machine's load varies)",
+    )
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 

@@ -7,15 +7,26 @@ Then rho_gas_i = sum_{gas j} m_j W(r_ij, h_i) and rho_dust_i = sum_{dust j} m_j 
 (gas density at dust particles is needed by the drag and the diagnostics; dust density at gas particles by
 the void fractions). A particle whose h does not converge is reported, never hidden.
 """
+
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
 from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
+from .neighbours import (
+    Tree,
+    gather,
+    group_candidates,
+    group_coords,
+    grouped,
+    leaf_groups,
+    min_image,
+    select_pairs,
+    separation,
+    unsort_lists,
+)
 from .particles import GAS
-from .neighbours import (Tree, gather, group_candidates, group_coords, grouped, leaf_groups, min_image,
-                         select_pairs, separation, unsort_lists)
 
 SEARCH_FACTOR = 1.1  # gather radius = support * h_guess * SEARCH_FACTOR
 
@@ -120,8 +131,9 @@ def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk
 
 
 @nb.njit(cache=True, parallel=True)
-def _solve_h_groups(targets, gstart, coffs, cand, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout,
-                    status):
+def _solve_h_groups(
+    targets, gstart, coffs, cand, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status
+):
     """h of each target from the candidates of its group (see neighbours.group_candidates)."""
     target = hfact * hfact * hfact
     for g in nb.prange(gstart.shape[0] - 1):
@@ -148,8 +160,25 @@ def _solve_h_groups(targets, gstart, coffs, cand, pos, box, hguess, radius, hfac
 
 
 @nb.njit(cache=True, parallel=True)
-def _densities(targets, offs, nbr, pos, box, h, mass, species, kk, rho_g, rho_d, numden, drho_own_dh,
-               vgrad, vel, divv, curlv):
+def _densities(
+    targets,
+    offs,
+    nbr,
+    pos,
+    box,
+    h,
+    mass,
+    species,
+    kk,
+    rho_g,
+    rho_d,
+    numden,
+    drho_own_dh,
+    vgrad,
+    vel,
+    divv,
+    curlv,
+):
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         hi = h[i]
@@ -225,8 +254,9 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
         h[tsub] = hout
         if np.any(status == 2):
             bad = tsub[status == 2]
-            raise HConvergenceError(f"smoothing length did not converge for {len(bad)} particle(s) "
-                                    f"(first index {bad[0]})", bad)
+            raise HConvergenceError(
+                f"smoothing length did not converge for {len(bad)} particle(s) (first index {bad[0]})", bad
+            )
         grow = status == 1
         if not np.any(grow):
             break
@@ -243,8 +273,10 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
 
     With ``vel`` and ``vgrad = (divv, curlv)`` (arrays of length N), also div v and |curl v| at the gas
     targets from their gas neighbours, with the particle's own h and grad-h factor (Price 2012, eqs. 103-104):
-    div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a W_ab(h_a)
-    / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For Balsara's switch.
+    div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a
+    W_ab(h_a)
+    / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For Balsara's
+    switch.
 
     ``out``: four arrays of length N to write the results into at the targets (the other entries are left
     as they are); by default new arrays, zero at the other particles.
@@ -258,8 +290,25 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
         divv, curlv = vgrad
     else:
         vel, divv, curlv = np.zeros((1, 3)), np.zeros(1), np.zeros(1)
-    _densities(np.ascontiguousarray(targets, dtype=np.int64), offs, nbr, pos, np.asarray(box, dtype=np.float64),
-               h, mass, species, kk, rho_g, rho_d, numden, drho_dh, do, vel, divv, curlv)
+    _densities(
+        np.ascontiguousarray(targets, dtype=np.int64),
+        offs,
+        nbr,
+        pos,
+        np.asarray(box, dtype=np.float64),
+        h,
+        mass,
+        species,
+        kk,
+        rho_g,
+        rho_d,
+        numden,
+        drho_dh,
+        do,
+        vel,
+        divv,
+        curlv,
+    )
     return rho_g, rho_d, numden, drho_dh
 
 
@@ -314,8 +363,13 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     rsup = support(kk)
     hs = np.empty_like(h)  # the largest h each particle may reach here
-    _search_h(h, targets, np.empty(0) if factor is None else np.ascontiguousarray(factor, dtype=np.float64),
-              SEARCH_FACTOR, hs)
+    _search_h(
+        h,
+        targets,
+        np.empty(0) if factor is None else np.ascontiguousarray(factor, dtype=np.float64),
+        SEARCH_FACTOR,
+        hs,
+    )
     tree.refit(hs)
     order, st, gstart = leaf_groups(tree, targets)
     radius = rsup * hs[st]
@@ -326,8 +380,9 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     worst = int_max(status)
     if worst == 2:
         bad = st[status == 2]
-        raise HConvergenceError(f"smoothing length did not converge for {len(bad)} particle(s) "
-                                f"(first index {bad[0]})", bad)
+        raise HConvergenceError(
+            f"smoothing length did not converge for {len(bad)} particle(s) (first index {bad[0]})", bad
+        )
     h[st] = hout
     grow = st[status == 1] if worst == 1 else st[:0]
     if len(grow):  # h grew beyond the search radius: solve these with wider searches
@@ -383,10 +438,10 @@ def _repair(offs, nbr, where, grow, go, gn):
         b = slot[t]
         if b >= 0:
             m = go[b + 1] - go[b]
-            out[new[t]:new[t] + m] = gn[go[b]:go[b + 1]]
+            out[new[t] : new[t] + m] = gn[go[b] : go[b + 1]]
         else:
             m = offs[t + 1] - offs[t]
-            out[new[t]:new[t] + m] = nbr[offs[t]:offs[t + 1]]
+            out[new[t] : new[t] + m] = nbr[offs[t] : offs[t + 1]]
         fill[t] = new[t] + m
     for k in range(grow.shape[0]):
         for e in range(go[k], go[k + 1]):

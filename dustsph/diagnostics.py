@@ -5,6 +5,7 @@ numbers, the drag regime, mu, and where two-fluid SPH overdamps the drag (h > c_
 References: BF05 section 3.5 (h > H: unresolved), eqs. (19) and (21); Lodato & Price 2010 (alpha_SS of
 the SPH viscosity terms); Laibe & Price 2012 (overdamping where h > c_s t_s).
 """
+
 from __future__ import annotations
 
 import numpy as np

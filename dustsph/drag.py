@@ -6,7 +6,8 @@ MNRAS 420, 2345) for the drag kernel and the normalisation; Monaghan (1997) for 
 Regimes (BF05 section 2, chosen per pair from the mean free path lambda = m_H2 / (sigma_H2 rho_gas)):
 Epstein if s < 9 lambda / 4:  t_s = s rho_int / (rho_g c_s)                       (eq. 7, 19)
 Stokes, Re = 4 s v / (lambda c_s) (v = |v_d - v_g|):
-  Re < 1:        F_D = 24 Re^-1 F  ->  t_s = 4 rho_int s^2 / (9 lambda rho_g c_s)   (continuous at s = 9 lambda/4)
+  Re < 1:        F_D = 24 Re^-1 F  ->  t_s = 4 rho_int s^2 / (9 lambda rho_g c_s)   (continuous at s = 9
+  lambda/4)
   1 < Re < 800:  F_D = 24 Re^-0.6 F -> t_s = rho_int s Re^0.6 / (9 rho_g v)
   Re > 800:      F_D = 0.44 F       -> t_s = 8 rho_int s / (1.32 rho_g v)          (F = pi s^2 rho_g v^2 / 2)
 The drag coefficient of a pair (dust d, gas g) is K = rho_d / t_s (rho_d, rho_g the particles' own-species
@@ -29,11 +30,13 @@ Implicit scheme: backward Euler of this pairwise operator with the other acceler
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
 its own 3x3 system exactly. With backreaction the coupled system, scaled to (m / dt + m L) v1 = (m / dt) v*
 (symmetric positive definite), is solved by conjugate gradients, and the final update is applied pair by
-pair, v_i = v*_i - dt (L v1)_i, so momentum is conserved to round-off whatever the solver tolerance (the pair-by-pair form of BF05 A.14-A.15).
+pair, v_i = v*_i - dt (L v1)_i, so momentum is conserved to round-off whatever the solver tolerance (the
+pair-by-pair form of BF05 A.14-A.15).
 Backward Euler is unconditionally stable, never overshoots (the relative velocity keeps its sign), is first
 order in dt and gives the exact terminal velocity dv = t_s (a_d - a_g) for t_s << dt, which the split
 scheme of BF05 A.16 (drag after the kick) does not. Substeps: ceil(dt / (f t_s,min)) (config), as BF05 3.4.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -102,15 +105,36 @@ def pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_c
 
 
 @nb.njit(cache=True, inline="always")
-def drag_pair(i, j, r, r2, vel, mass, h, species, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const,
-              kernel_kind, kk):
+def drag_pair(
+    i,
+    j,
+    r,
+    r2,
+    vel,
+    mass,
+    h,
+    species,
+    rho_own,
+    cs,
+    mode,
+    s,
+    rho_int,
+    lam_rho,
+    k_const,
+    ts_const,
+    kernel_kind,
+    kk,
+):
     """c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) of a pair of different species
-    (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair exchanges
+    (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair
+    exchanges
     equal and opposite momentum."""
     d = i if species[i] == DUST else j
     g = j if species[i] == DUST else i
     kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
-    c = drag_pair_weight(3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]), r, r2, h[i], h[j], kernel_kind, kk)
+    c = drag_pair_weight(
+        3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]), r, r2, h[i], h[j], kernel_kind, kk
+    )
     return c, reg
 
 
@@ -134,9 +158,33 @@ def kernel_sums(targets, offs, nbr, pos, mass, h, species, box, rho_own, kernel_
 
 
 @nb.njit(cache=True, parallel=True)
-def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, cs, mode, s, rho_int,
-                      lam_rho, k_const, ts_const, kernel_kind, kk, backreaction, norm, coef, regimes, trace,
-                      own_norm=False):
+def pair_coefficients(
+    targets,
+    offs,
+    nbr,
+    pos,
+    vel,
+    mass,
+    h,
+    species,
+    box,
+    rho_own,
+    cs,
+    mode,
+    s,
+    rho_int,
+    lam_rho,
+    k_const,
+    ts_const,
+    kernel_kind,
+    kk,
+    backreaction,
+    norm,
+    coef,
+    regimes,
+    trace,
+    own_norm=False,
+):
     """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij.
 
     ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none. With
@@ -160,13 +208,33 @@ def pair_coefficients(targets, offs, nbr, pos, vel, mass, h, species, box, rho_o
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
-            c, reg = drag_pair(i, j, r, r2, vel, mass, h, species, rho_own, cs, mode, s, rho_int, lam_rho,
-                               k_const, ts_const, kernel_kind, kk)
+            c, reg = drag_pair(
+                i,
+                j,
+                r,
+                r2,
+                vel,
+                mass,
+                h,
+                species,
+                rho_own,
+                cs,
+                mode,
+                s,
+                rho_int,
+                lam_rho,
+                k_const,
+                ts_const,
+                kernel_kind,
+                kk,
+            )
             if si == DUST and reg >= 0:
                 regimes[t, reg] += 1
             if inline:
                 ssum += drag_pair_weight(mass[j] / rho_own[j], r, r2, h[i], h[j], kernel_kind, kk)
-            elif norm[0] >= 0.0:  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
+            elif (
+                norm[0] >= 0.0
+            ):  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
                 c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
             coef[k] = c
             tr += c
@@ -239,8 +307,11 @@ def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, a
             m12 += cy * dz
             m22 += cz * dz
             sh = shift[t]
-            pv = ((vbase[j, 0] - sh * acc[j, 0]) * dx + (vbase[j, 1] - sh * acc[j, 1]) * dy
-                  + (vbase[j, 2] - sh * acc[j, 2]) * dz)
+            pv = (
+                (vbase[j, 0] - sh * acc[j, 0]) * dx
+                + (vbase[j, 1] - sh * acc[j, 1]) * dy
+                + (vbase[j, 2] - sh * acc[j, 2]) * dz
+            )
             pa = acc[j, 0] * dx + acc[j, 1] * dy + acc[j, 2] * dz
             b0[0] += cx * pv
             b0[1] += cy * pv
@@ -276,10 +347,12 @@ def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, a
         vout[i, 2] = v[2]
 
 
-def implicit_coupled_block(targets, offs, nbr, pos, box, coef, mass, vstar, vfixed, tau, rtol=1e-12,
-                           maxiter=500):
+def implicit_coupled_block(
+    targets, offs, nbr, pos, box, coef, mass, vstar, vfixed, tau, rtol=1e-12, maxiter=500
+):
     """Backward-Euler drag with backreaction for the ``targets`` (all particles for a global step, the active
-    ones with block steps), each over its own tau_t; the other partners are held at their velocities ``vfixed``. With D = diag(m / tau) the system
+    ones with block steps), each over its own tau_t; the other partners are held at their velocities
+    ``vfixed``. With D = diag(m / tau) the system
     (D + m L) v = D v* is symmetric positive definite in the active unknowns (m_i c_ij is symmetric), so
     conjugate gradients solve it; the result is applied as v_i = v*_i - tau_i (L v)_i. Returns the new
     velocities of all particles (only the targets change) and the CG iteration count."""

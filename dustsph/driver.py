@@ -5,6 +5,7 @@ directory's ``run.log`` and, optionally, the terminal) with progress lines and t
 A step that stops with :class:`~dustsph.errors.SimulationError` (NaN/inf, h not converged) writes the last
 state to ``snap_failed.h5`` first.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -57,8 +58,16 @@ def file_sha256(path) -> str:
     return h.hexdigest()
 
 
-def run(ic_path, rundir, tmax=None, dt_out=None, duration=None, physics_overrides: dict | None = None,
-        echo: bool = True, progress_every: float = 10.0) -> Path:
+def run(
+    ic_path,
+    rundir,
+    tmax=None,
+    dt_out=None,
+    duration=None,
+    physics_overrides: dict | None = None,
+    echo: bool = True,
+    progress_every: float = 10.0,
+) -> Path:
     """Evolve the initial conditions ``ic_path`` into ``rundir`` until time ``tmax`` (code units; or for
     ``duration`` from the initial time).
 
@@ -93,14 +102,18 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
         snap = read_snapshot(existing[-1], restart=True)
         recorded = snap.config.get("run", {}).get("ic_sha256")
         if recorded and recorded != ic_hash:
-            raise ValueError(f"{rundir} holds a run started from other initial conditions than {ic_path} "
-                             "(sha256 differs); use another run directory")
+            raise ValueError(
+                f"{rundir} holds a run started from other initial conditions than {ic_path} "
+                "(sha256 differs); use another run directory"
+            )
         index = int(existing[-1].name[5:-3])
         log(f"resuming from {existing[-1].name} at t={snap.time:.6g} (step {snap.step})")
         run_cfg = snap.config.get("run", {})
         if abs(run_cfg.get("t_start", t_ic) - t_ic) > 0 or run_cfg.get("dt_out", dt_out) != dt_out:
-            log("warning: run options differ from those recorded in the run directory; keeping dt_out "
-                f"{run_cfg.get('dt_out', dt_out)}")
+            log(
+                "warning: run options differ from those recorded in the run directory; keeping dt_out "
+                f"{run_cfg.get('dt_out', dt_out)}"
+            )
             dt_out = run_cfg.get("dt_out", dt_out)
     else:
         snap = ic
@@ -110,14 +123,22 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
     if ic.grain_size_cm is not None:
         config["physics"]["grain_size_cm"] = ic.grain_size_cm
         config["physics"]["grain_density_gcc"] = ic.grain_density_gcc
-    config["run"] = {"ic": str(ic_path), "ic_sha256": ic_hash, "t_start": t_ic, "tmax": tmax, "dt_out": dt_out,
-                     "dustsph_version": __version__}
+    config["run"] = {
+        "ic": str(ic_path),
+        "ic_sha256": ic_hash,
+        "t_start": t_ic,
+        "tmax": tmax,
+        "dt_out": dt_out,
+        "dustsph_version": __version__,
+    }
     sim = Simulation(snap, physics)
     sim.snap.t_inject = ic.t_inject
-    log(f"dustsph {__version__}: {sim.p.count(GAS)} gas + {sim.p.count(DUST)} dust particles, "
+    log(
+        f"dustsph {__version__}: {sim.p.count(GAS)} gas + {sim.p.count(DUST)} dust particles, "
         f"t={sim.time:.6g} -> {tmax:.6g} (code units; {units.code_to_yr(tmax - sim.time):.4g} yr), "
         f"dt_out={dt_out:.6g}, drag={sim.phys.drag_scheme}, backreaction={sim.phys.backreaction}, "
-        f"threads={os.environ.get('NUMBA_NUM_THREADS', 'default')}")
+        f"threads={os.environ.get('NUMBA_NUM_THREADS', 'default')}"
+    )
     if not existing:
         write_snapshot(rundir / snapshot_name(0), sim.snapshot(config))
     _report_resolution(sim, log)
@@ -157,8 +178,10 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
             rate = (sim.nstep - steps0) / (now - wall0)
             frac = (sim.time - t_run0) / max(tmax - t_run0, 1e-300)
             eta = (now - wall0) * (1 - frac) / max(frac, 1e-12)
-            log(f"t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep} dt={dt:.3g} "
-                f"{rate:.2f} steps/s ETA {eta:.0f} s")
+            log(
+                f"t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep} dt={dt:.3g} "
+                f"{rate:.2f} steps/s ETA {eta:.0f} s"
+            )
             last_print = now
     final = list_snapshots(rundir)[-1]
     if abs(read_snapshot(final).time - tmax) > eps:
@@ -173,10 +196,13 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
         except Exception as e:  # pragma: no cover
             log(f"run summary unavailable: {e}")
     wall = _time.perf_counter() - wall0
-    log(f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps ({sim.phys.time_stepping}: a block step is a "
+    log(
+        f"done: t={sim.time:.6g}, {sim.nstep - steps0} steps ({sim.phys.time_stepping}: a block step is a "
         f"cycle of individual steps), {sim.updates} particle updates in {wall:.1f} s; phase times "
         + ", ".join(f"{k} {v:.2f} s" for k, v in sim.timers.items())
-        + "; drag pairs by regime " + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist()))))
+        + "; drag pairs by regime "
+        + json.dumps(dict(zip(REGIME_NAMES, sim.regime_counts.tolist())))
+    )
     _report_resolution(sim, log, "at the end: ")
     return final
 
@@ -184,13 +210,18 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
 def _log_output(sim: Simulation, log, index: int) -> None:
     s = sim.snap
     d = sim.diagnostics()
-    msg = (f"snapshot {index}: t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep}; "
-           f"N gas {sim.p.count(GAS)} dust {sim.p.count(DUST)}; accreted {s.accreted_count.tolist()} "
-           f"({s.accreted_mass.tolist()} M_sun), escaped {s.escaped_count.tolist()}; "
-           f"mass balance error {np.abs(d['mass'] + s.accreted_mass + s.escaped_mass - s.initial_mass).max():.2e}")
+    msg = (
+        f"snapshot {index}: t={sim.time:.6g} ({units.code_to_yr(sim.time):.1f} yr) step {sim.nstep}; "
+        f"N gas {sim.p.count(GAS)} dust {sim.p.count(DUST)}; accreted {s.accreted_count.tolist()} "
+        f"({s.accreted_mass.tolist()} M_sun), escaped {s.escaped_count.tolist()}; "
+        f"mass balance error "
+        f"{np.abs(d['mass'] + s.accreted_mass + s.escaped_mass - s.initial_mass).max():.2e}"
+    )
     if sim.has_drag:
-        msg += (f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
-                f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}")
+        msg += (
+            f"; drag pairs by regime (last step) {dict(zip(REGIME_NAMES, sim.last_regimes.tolist()))}, "
+            f"drag substeps {sim.stats['drag_substeps']}, t_s,min {sim.ts_min():.3g}"
+        )
         if sim.carriers.on:
             carried = int(np.count_nonzero(sim.state.carrier_row >= 0))
             msg += f"; dust carried by gas particles (t_s << dt, drag_attach) {carried}"
@@ -217,13 +248,16 @@ def _warn_overdamping(sim: Simulation, log) -> None:
     ts = diagnostics.stopping_times(ph, sim.c, rho_g, s.rho_dust_at[rows], s.cs[rows])
     frac = float(np.mean(diagnostics.overdamped(p.h[rows], s.cs[rows], ts)))
     if frac > ph.h_over_cs_ts_warn:
-        log(f"WARNING: h > c_s t_s for {100 * frac:.1f} % {what}: two-fluid SPH overdamps the dust "
-            "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled")
+        log(
+            f"WARNING: h > c_s t_s for {100 * frac:.1f} % {what}: two-fluid SPH overdamps the dust "
+            "there (Laibe & Price 2012); raise the resolution or treat these grains as tightly coupled"
+        )
 
 
 def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
-    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and the
+    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and
+    the
     velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
     SPH disc is hot: its particle noise adds support and a noise viscosity; see docs/physics.md)."""
     ph = sim.phys
@@ -249,11 +283,15 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
         if ph.av_beta > 0:
             f = float(np.mean(fsw[sel]))
             beta = f" + {diagnostics.alpha_ss_beta(ph.av_beta, f, hh):.2g} (beta, switch {f:.2f})"
-        rows.append(f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
-                    f"alpha_SS {diagnostics.alpha_ss(ph.zeta, hh):.2g}{beta}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
-                    f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}")
+        rows.append(
+            f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
+            f"alpha_SS {diagnostics.alpha_ss(ph.zeta, hh):.2g}{beta}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
+            f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}"
+        )
     unres = R[ratio > 1]
     log(prefix + "resolution (median h/H per radius; gas velocity dispersion): " + "; ".join(rows))
     if len(unres):
-        log(prefix + f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
-            f"{units.code_to_au(np.percentile(unres, 90)):.3g} au (90th percentile)")
+        log(
+            prefix + f"disc unresolved (h > H) for {100 * len(unres) / len(R):.1f} % of gas, out to R = "
+            f"{units.code_to_au(np.percentile(unres, 90)):.3g} au (90th percentile)"
+        )

@@ -4,6 +4,7 @@ P = c_s(R)^2 rho_gas with c_s = cs0 (R / R0)^(-q), R the cylindrical radius (``e
 or c_s = cs0 everywhere (``eos = 'isothermal'``, for tests). Parameters live in the run config under
 ``physics``: ``eos``, ``cs0`` (code units), ``q``, ``R0`` (code units).
 """
+
 from __future__ import annotations
 
 import numba as nb

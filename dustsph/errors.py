@@ -1,4 +1,5 @@
 """Errors a run stops with (the command line maps them to exit codes)."""
+
 from __future__ import annotations
 
 

@@ -5,6 +5,7 @@ For every particle (a full evaluation: the particles are first put in spatial or
 sums with those values and their predicted velocities). Writes the state's arrays (:mod:`dustsph.state`),
 the neighbour lists and the pair drag coefficients of the simulation, and counts the particle updates.
 """
+
 from __future__ import annotations
 
 import time as _time
@@ -16,7 +17,14 @@ import numpy as np
 from . import units
 from .checks import check_finite
 from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h, next_search_factor
-from .drag import REGIME_NAMES, apply_operator, drag_mode_code, kernel_sums, lambda_rho_code, pair_coefficients
+from .drag import (
+    REGIME_NAMES,
+    apply_operator,
+    drag_mode_code,
+    kernel_sums,
+    lambda_rho_code,
+    pair_coefficients,
+)
 from .eos import eos_code, sound_speed_at
 from .errors import SimulationError
 from .forces import balsara_value, hydro_accel
@@ -40,10 +48,16 @@ class Constants:
 
     @classmethod
     def of(cls, ph) -> "Constants":
-        return cls(box=np.asarray(ph.box, dtype=np.float64), rho_int=units.gcc_to_code(ph.grain_density_gcc),
-                   s_code=units.cm_to_code(ph.grain_size_cm) if ph.grain_size_cm > 0 else 0.0,
-                   lam_rho=lambda_rho_code(ph.sigma_H2_cm2), drag_mode=drag_mode_code(ph.drag_mode),
-                   drag_kernel=drag_kernel_code(ph.drag_kernel), kk=kernel_code(ph.kernel), eos=eos_code(ph.eos))
+        return cls(
+            box=np.asarray(ph.box, dtype=np.float64),
+            rho_int=units.gcc_to_code(ph.grain_density_gcc),
+            s_code=units.cm_to_code(ph.grain_size_cm) if ph.grain_size_cm > 0 else 0.0,
+            lam_rho=lambda_rho_code(ph.sigma_H2_cm2),
+            drag_mode=drag_mode_code(ph.drag_mode),
+            drag_kernel=drag_kernel_code(ph.drag_kernel),
+            kk=kernel_code(ph.kernel),
+            eos=eos_code(ph.eos),
+        )
 
 
 @nb.njit(cache=True)
@@ -57,8 +71,30 @@ def _column_sums(a):
 
 
 @nb.njit(cache=True, parallel=True)
-def _target_state(targets, species, h, pos, rho_gas, rho_dust, drho_dh, divv, curlv, gradh, switch, eos_kind,
-                  cs0, q, r0, rho_int, rho, omega, cs, pres, theta, fsw):
+def _target_state(
+    targets,
+    species,
+    h,
+    pos,
+    rho_gas,
+    rho_dust,
+    drho_dh,
+    divv,
+    curlv,
+    gradh,
+    switch,
+    eos_kind,
+    cs0,
+    q,
+    r0,
+    rho_int,
+    rho,
+    omega,
+    cs,
+    pres,
+    theta,
+    fsw,
+):
     """After the densities, per target in one pass: its own species' density, the grad-h factor
     Omega = 1 + h / (3 rho) d rho / dh (1 without grad-h terms), c_s, the gas pressure (0 for dust), the void
     fraction theta (gas: 1 - rho_dust / rho_int; dust: 1) and, with Balsara's switch,
@@ -121,8 +157,9 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
     h_before = p.h[targets]
     factor = s.h_factor[targets]
     try:
-        sim.offs, sim.nbr = neighbours_and_h(tree, p.pos, p.h, c.box, targets, ph.hfact, ph.h_tol, kk=c.kk,
-                                             factor=factor)
+        sim.offs, sim.nbr = neighbours_and_h(
+            tree, p.pos, p.h, c.box, targets, ph.hfact, ph.h_tol, kk=c.kk, factor=factor
+        )
     except HConvergenceError as e:
         raise SimulationError(f"t={sim.time:.6g}: {e}") from None
     # next search: allow the growth of this step again (block steps: h changes more over long steps)
@@ -132,25 +169,81 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
     if per.any():
         reach = support(c.kk) * float(p.h.max())
         if np.any(reach >= 0.5 * c.box[per]):
-            raise SimulationError(f"t={sim.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
-                                  f"{c.box.tolist()}: use a larger box (more particles across) or a smaller hfact")
+            raise SimulationError(
+                f"t={sim.time:.6g}: kernel support {reach:.4g} reaches half the periodic box "
+                f"{c.box.tolist()}: use a larger box (more particles across) or a smaller hfact"
+            )
     switch = ph.av_switch == "balsara" and ph.av_beta > 0
     if s.drho_dh is None or len(s.drho_dh) != n:
         s.drho_dh, s.numden, s.divv, s.curlv = np.empty((4, n))
-    compute_densities(p.pos, p.h, p.mass, p.species, c.box, targets, sim.offs, sim.nbr, c.kk,
-                      vel=vpred if switch else None, vgrad=(s.divv, s.curlv) if switch else None,
-                      out=(s.rho_gas_at, s.rho_dust_at, s.numden, s.drho_dh))
+    compute_densities(
+        p.pos,
+        p.h,
+        p.mass,
+        p.species,
+        c.box,
+        targets,
+        sim.offs,
+        sim.nbr,
+        c.kk,
+        vel=vpred if switch else None,
+        vgrad=(s.divv, s.curlv) if switch else None,
+        out=(s.rho_gas_at, s.rho_dust_at, s.numden, s.drho_dh),
+    )
     if full:  # every particle is a target: fresh arrays (the inactive ones keep theirs otherwise)
         s.omega_h, s.cs, s.pres, s.theta = (np.empty(n) for _ in range(4))
-    _target_state(targets, p.species, p.h, p.pos, s.rho_gas_at, s.rho_dust_at, s.drho_dh, s.divv, s.curlv,
-                  bool(ph.gradh), switch, c.eos, float(ph.cs0), float(ph.q), float(ph.R0), c.rho_int, p.rho,
-                  s.omega_h, s.cs, s.pres, s.theta, s.fsw)
+    _target_state(
+        targets,
+        p.species,
+        p.h,
+        p.pos,
+        s.rho_gas_at,
+        s.rho_dust_at,
+        s.drho_dh,
+        s.divv,
+        s.curlv,
+        bool(ph.gradh),
+        switch,
+        c.eos,
+        float(ph.cs0),
+        float(ph.q),
+        float(ph.R0),
+        c.rho_int,
+        p.rho,
+        s.omega_h,
+        s.cs,
+        s.pres,
+        s.theta,
+        s.fsw,
+    )
     t3 = _time.perf_counter()
-    hydro_accel(targets, sim.offs, sim.nbr, p.pos, vpred, p.mass, p.h, p.species, c.box, p.rho, s.pres, s.cs,
-                s.theta, 1.0 / c.rho_int, ph.zeta, ph.av_beta, bool(ph.av_all_pairs), bool(ph.gradh), s.omega_h,
-                c.kk, s.acc, s.vsig, s.fsw)
+    hydro_accel(
+        targets,
+        sim.offs,
+        sim.nbr,
+        p.pos,
+        vpred,
+        p.mass,
+        p.h,
+        p.species,
+        c.box,
+        p.rho,
+        s.pres,
+        s.cs,
+        s.theta,
+        1.0 / c.rho_int,
+        ph.zeta,
+        ph.av_beta,
+        bool(ph.av_all_pairs),
+        bool(ph.gradh),
+        s.omega_h,
+        c.kk,
+        s.acc,
+        s.vsig,
+        s.fsw,
+    )
     if ph.omega_z > 0:
-        s.acc[targets, 2] -= ph.omega_z ** 2 * p.pos[targets, 2]
+        s.acc[targets, 2] -= ph.omega_z**2 * p.pos[targets, 2]
     t4 = _time.perf_counter()
     _drag_coefficients(sim, vpred, targets)
     t5 = _time.perf_counter()
@@ -181,13 +274,48 @@ def _drag_coefficients(sim, vpred, targets) -> None:
     norm = np.full(1, -1.0)
     if ph.drag_normalise:
         if ph.backreaction:  # the pairs need both sides' sums: a pass of their own first
-            kernel_sums(targets, sim.offs, sim.nbr, p.pos, p.mass, p.h, p.species, c.box, p.rho, c.drag_kernel,
-                        c.kk, s.kernel_sum)
+            kernel_sums(
+                targets,
+                sim.offs,
+                sim.nbr,
+                p.pos,
+                p.mass,
+                p.h,
+                p.species,
+                c.box,
+                p.rho,
+                c.drag_kernel,
+                c.kk,
+                s.kernel_sum,
+            )
         norm = s.kernel_sum
-    pair_coefficients(targets, sim.offs, sim.nbr, p.pos, vpred, p.mass, p.h, p.species, c.box, p.rho, s.cs,
-                      c.drag_mode, c.s_code, c.rho_int, c.lam_rho, ph.drag_K, ph.drag_ts, c.drag_kernel, c.kk,
-                      bool(ph.backreaction), norm, sim.coef, regimes, s.trace,
-                      bool(ph.drag_normalise) and not ph.backreaction)
+    pair_coefficients(
+        targets,
+        sim.offs,
+        sim.nbr,
+        p.pos,
+        vpred,
+        p.mass,
+        p.h,
+        p.species,
+        c.box,
+        p.rho,
+        s.cs,
+        c.drag_mode,
+        c.s_code,
+        c.rho_int,
+        c.lam_rho,
+        ph.drag_K,
+        ph.drag_ts,
+        c.drag_kernel,
+        c.kk,
+        bool(ph.backreaction),
+        norm,
+        sim.coef,
+        regimes,
+        s.trace,
+        bool(ph.drag_normalise) and not ph.backreaction,
+    )
     sim.last_regimes = _column_sums(regimes)
     sim.regime_counts += sim.last_regimes
     if ph.drag_scheme == "explicit":

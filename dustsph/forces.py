@@ -19,6 +19,7 @@ viscosity (unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, Lodato & Price 2010:
 term at h ~ H for beta = 1-2).
 Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -32,8 +33,30 @@ ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
 
 
 @nb.njit(cache=True, inline="always")
-def hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, theta, inv_rho_int, zeta, beta,
-               all_pairs, gradh, omega, kk, fsw):
+def hydro_pair(
+    i,
+    j,
+    dx,
+    dy,
+    dz,
+    r2,
+    vel,
+    mass,
+    h,
+    species,
+    rho_own,
+    pres,
+    cs,
+    theta,
+    inv_rho_int,
+    zeta,
+    beta,
+    all_pairs,
+    gradh,
+    omega,
+    kk,
+    fsw,
+):
     """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2):
     returns (c, s) with a_i += c r_ij and s the pair's viscous signal term f_ab |mu_ab| (0 unless the pair
     approaches). Gas-gas: pressure with void fractions (BF05 12) and viscosity; gas-dust: the mixed pressure
@@ -49,8 +72,10 @@ def hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, t
         ri = rho_own[i]
         rj = rho_own[j]
         if gradh:
-            pterm = (pres[i] * theta[i] / (omega[i] * ri * ri) * fi
-                     + pres[j] * theta[j] / (omega[j] * rj * rj) * fj)
+            pterm = (
+                pres[i] * theta[i] / (omega[i] * ri * ri) * fi
+                + pres[j] * theta[j] / (omega[j] * rj * rj) * fj
+            )
         else:
             pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
         term = 0.0
@@ -72,8 +97,31 @@ def hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, t
 
 
 @nb.njit(cache=True, parallel=True)
-def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pres, cs, theta, inv_rho_int,
-                zeta, beta, all_pairs, gradh, omega, kk, acc, vsig_max, fsw):
+def hydro_accel(
+    targets,
+    offs,
+    nbr,
+    pos,
+    vel,
+    mass,
+    h,
+    species,
+    box,
+    rho_own,
+    pres,
+    cs,
+    theta,
+    inv_rho_int,
+    zeta,
+    beta,
+    all_pairs,
+    gradh,
+    omega,
+    kk,
+    acc,
+    vsig_max,
+    fsw,
+):
     """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle
     (:func:`hydro_pair` over each target's list, dust-dust pairs skipped).
 
@@ -92,8 +140,30 @@ def hydro_accel(targets, offs, nbr, pos, vel, mass, h, species, box, rho_own, pr
             if j == i or (si == DUST and species[j] == DUST):
                 continue
             dx, dy, dz, r2 = separation(pos, i, j, box)
-            c, sig = hydro_pair(i, j, dx, dy, dz, r2, vel, mass, h, species, rho_own, pres, cs, theta,
-                                inv_rho_int, zeta, beta, all_pairs, gradh, omega, kk, fsw)
+            c, sig = hydro_pair(
+                i,
+                j,
+                dx,
+                dy,
+                dz,
+                r2,
+                vel,
+                mass,
+                h,
+                species,
+                rho_own,
+                pres,
+                cs,
+                theta,
+                inv_rho_int,
+                zeta,
+                beta,
+                all_pairs,
+                gradh,
+                omega,
+                kk,
+                fsw,
+            )
             if sig > vmax:
                 vmax = sig
             ax += c * dx

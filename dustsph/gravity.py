@@ -16,6 +16,7 @@ per-particle sub-cycling is the same operator split as BF05's global n_g = ceil(
 of the cost. Particles that come within the accretion radius of the star are removed by the integrator and
 their mass is added to the accreted record; those beyond the escape radius are counted as escaped.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -89,10 +90,29 @@ def drift_free(targets, pos, vel, dt, box):
 @nb.njit(cache=True, inline="always")
 def _stumpff(psi):
     if abs(psi) < 0.1:  # Taylor series; the first term left out is psi^6 / 14! < 1.2e-17
-        return (0.5 + psi * (-1.0 / 24.0 + psi * (1.0 / 720.0 + psi * (-1.0 / 40320.0 + psi * (
-            1.0 / 3628800.0 + psi * (-1.0 / 479001600.0)))))), \
-               (1.0 / 6.0 + psi * (-1.0 / 120.0 + psi * (1.0 / 5040.0 + psi * (-1.0 / 362880.0 + psi * (
-                   1.0 / 39916800.0 + psi * (-1.0 / 6227020800.0))))))
+        return (
+            0.5
+            + psi
+            * (
+                -1.0 / 24.0
+                + psi
+                * (
+                    1.0 / 720.0
+                    + psi * (-1.0 / 40320.0 + psi * (1.0 / 3628800.0 + psi * (-1.0 / 479001600.0)))
+                )
+            )
+        ), (
+            1.0 / 6.0
+            + psi
+            * (
+                -1.0 / 120.0
+                + psi
+                * (
+                    1.0 / 5040.0
+                    + psi * (-1.0 / 362880.0 + psi * (1.0 / 39916800.0 + psi * (-1.0 / 6227020800.0)))
+                )
+            )
+        )
     if psi > 1e-6:
         sp = np.sqrt(psi)
         return (1.0 - np.cos(sp)) / psi, (sp - np.sin(sp)) / (sp * psi)
@@ -125,8 +145,14 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
         g = dt - u * t2 * dt / 6.0 + 0.25 * u * p * t2 * t2 + b5 * t2 * t2 * dt / 120.0
         fd = -u * dt + 1.5 * u * p * t2 + a4 * t2 * dt / 6.0 + 0.625 * a5 * t2 * t2
         gd = 1.0 - 0.5 * u * t2 + u * p * t2 * dt + b5 * t2 * t2 / 24.0
-        return (f * x0 + g * vx0, f * y0 + g * vy0, f * z0 + g * vz0,
-                fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0)
+        return (
+            f * x0 + g * vx0,
+            f * y0 + g * vy0,
+            f * z0 + g * vz0,
+            fd * x0 + gd * vx0,
+            fd * y0 + gd * vy0,
+            fd * z0 + gd * vz0,
+        )
     alpha = 2.0 / r0 - v02 / gm
     if alpha > 0.0:  # bound orbit: whole periods change nothing
         if gm * alpha * alpha * alpha * dt * dt >= 4.0 * np.pi * np.pi:  # dt >= one period
@@ -142,10 +168,19 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
         # Omega dt < 0.1: start from the series inversion of Kepler's equation to sq^3 (relative error
         # ~(Omega dt)^3 / 24), so that two Newton steps reach round-off
         ir0 = 1.0 / r0
-        chi = sq * ir0 * (1.0 + sq * ir0 * (-0.5 * sig * ir0 + sq * ir0 * ir0 * (
-            0.5 * sig * sig * ir0 - (1.0 - alpha * r0) / 6.0)))
+        chi = (
+            sq
+            * ir0
+            * (
+                1.0
+                + sq
+                * ir0
+                * (-0.5 * sig * ir0 + sq * ir0 * ir0 * (0.5 * sig * sig * ir0 - (1.0 - alpha * r0) / 6.0))
+            )
+        )
         # Newton converges quadratically: here, after a correction below 1e-9 chi, the error left is
-        # ~(Omega dt) 1e-18 chi, and the next correction, which the test below waits for otherwise, changes nothing
+        # ~(Omega dt) 1e-18 chi, and the next correction, which the test below waits for otherwise, changes
+        # nothing
         tol = 1e-9
     r = r0
     for it in range(100):
@@ -175,7 +210,9 @@ def drift_kepler(targets, pos, vel, gm, dt):
     """Advance ``targets`` by dt along their exact orbits around the star."""
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
-        x, y, z, vx, vy, vz = _kepler(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt)
+        x, y, z, vx, vy, vz = _kepler(
+            pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt
+        )
         pos[i, 0] = x
         pos[i, 1] = y
         pos[i, 2] = z

@@ -4,6 +4,7 @@ drift in the star's field with accretion and escape, and the global kick-drift-k
 (Strang splitting). Block steps (:mod:`dustsph.blocksteps`) use the same operators on the active particles.
 Each function takes the :class:`~dustsph.simulation.Simulation` whose state it advances.
 """
+
 from __future__ import annotations
 
 import math
@@ -11,9 +12,9 @@ import time as _time
 
 import numpy as np
 
+from .checks import find_outside, scan_drifted
 from .density import int_max
 from .drag import implicit_coupled_block, implicit_dust
-from .checks import find_outside, scan_drifted
 from .errors import SimulationError
 from .gravity import drift_free, drift_in_star_field, drift_kepler
 from .particles import GAS
@@ -35,21 +36,40 @@ def kick(sim, tau: float) -> None:
     targets = sim.carriers.free_rows(sim.all_rows())
     nsub = int(ph.drag_substeps)
     if nsub <= 0:
-        nsub = int(min(ph.drag_max_substeps,
-                       max(1, math.ceil(tau / (ph.drag_substep_factor * ts_min(s.trace, p.species, targets))))))
+        nsub = int(
+            min(
+                ph.drag_max_substeps,
+                max(1, math.ceil(tau / (ph.drag_substep_factor * ts_min(s.trace, p.species, targets)))),
+            )
+        )
     sim.stats["drag_substeps"] = nsub
     if not ph.backreaction:
         m = len(targets)
         vout = np.empty_like(p.vel)
-        implicit_dust(targets, targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.vel, p.vel, np.zeros(m),
-                      s.acc, np.full(m, tau), np.full(m, nsub, np.int64), vout)
+        implicit_dust(
+            targets,
+            targets,
+            sim.offs,
+            sim.nbr,
+            p.pos,
+            sim.c.box,
+            sim.coef,
+            p.vel,
+            p.vel,
+            np.zeros(m),
+            s.acc,
+            np.full(m, tau),
+            np.full(m, nsub, np.int64),
+            vout,
+        )
         p.vel[targets] = vout[targets]
     else:
         d = tau / nsub
         for _ in range(nsub):
             vstar = p.vel + d * s.acc
-            vnew, it = implicit_coupled_block(targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.mass, vstar,
-                                              vstar, np.full(p.n, d))
+            vnew, it = implicit_coupled_block(
+                targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.mass, vstar, vstar, np.full(p.n, d)
+            )
             sim.stats["cg_iterations"] = it
             p.vel[:] = vnew
     sim.carriers.place()
@@ -79,8 +99,22 @@ def kick_block(sim, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closin
         nsub = _substeps(sim, free, tau_f)
         # in place: each target reads its own velocity before writing it, its partners' from vT
         assert vT is not p.vel
-        implicit_dust(free, rows, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.vel, vT,
-                      tau_f if closing else np.zeros(len(free)), s.acc, tau_f, nsub, p.vel)
+        implicit_dust(
+            free,
+            rows,
+            sim.offs,
+            sim.nbr,
+            p.pos,
+            sim.c.box,
+            sim.coef,
+            p.vel,
+            vT,
+            tau_f if closing else np.zeros(len(free)),
+            s.acc,
+            tau_f,
+            nsub,
+            p.vel,
+        )
         sim.carriers.place()
     else:
         nsub = int(_substeps(sim, targets, tau).max()) if len(targets) else 1
@@ -92,8 +126,9 @@ def kick_block(sim, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closin
             # (one common substep offset: the longest active tau, exact when all share one bin)
             shift = (k + 1 - (nsub if closing else 0)) * d.max()
             vfix = vT + shift * s.acc
-            vnew, it = implicit_coupled_block(targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.mass, vstar,
-                                              vfix, d)
+            vnew, it = implicit_coupled_block(
+                targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.mass, vstar, vfix, d
+            )
             sim.stats["cg_iterations"] = it
             p.vel[targets] = vnew[targets]
     sim.timers["drag"] += _time.perf_counter() - t0

@@ -11,6 +11,7 @@ Dust group attributes: ``grain_size_cm``, ``grain_density_gcc``.
 Files are written atomically (:mod:`dustsph.atomic`), so a killed writer never leaves a half-written file
 under the final name; a reader rejects files of another schema.
 """
+
 from __future__ import annotations
 
 import json
@@ -138,8 +139,10 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
             raise SnapshotError(f"{path}: not a dustsph snapshot (HDF5 file without schema={SCHEMA!r})")
         ver = int(f.attrs.get("schema_version", -1))
         if ver not in READABLE_VERSIONS:
-            raise SnapshotError(f"{path}: snapshot schema version {ver}, this dustsph reads "
-                                f"{', '.join(map(str, READABLE_VERSIONS))}")
+            raise SnapshotError(
+                f"{path}: snapshot schema version {ver}, this dustsph reads "
+                f"{', '.join(map(str, READABLE_VERSIONS))}"
+            )
         for key in ("umass_g", "udist_cm", "utime_s"):
             if not np.isclose(float(f.attrs[key]), getattr(units, key.upper()), rtol=1e-12):
                 raise SnapshotError(f"{path}: unit {key}={f.attrs[key]} differs from dustsph code units")
@@ -151,9 +154,17 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
             g = f[name]
             try:
                 n = g["mass"].shape[0]
-                parts.append(Particles(g["position"][...], g["velocity"][...], g["mass"][...],
-                                       g["smoothing_length"][...], np.full(n, code, np.int8), g["id"][...],
-                                       g["density"][...]))
+                parts.append(
+                    Particles(
+                        g["position"][...],
+                        g["velocity"][...],
+                        g["mass"][...],
+                        g["smoothing_length"][...],
+                        np.full(n, code, np.int8),
+                        g["id"][...],
+                        g["density"][...],
+                    )
+                )
             except KeyError as e:
                 raise SnapshotError(f"{path}: group {name!r} lacks dataset {e}") from None
             if code == DUST:
@@ -170,12 +181,22 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
             t_inject = float(a["t_inject"])
         else:
             t_inject = _config_t_inject(config) if ver == 1 and gsize is not None else None
-        return Snapshot(Particles.concatenate(parts), time=float(a["time"]), step=int(a["step"]),
-                        config=config, t_inject=t_inject, accreted_mass=a["accreted_mass"],
-                        escaped_mass=a["escaped_mass"], accreted_count=a["accreted_count"],
-                        escaped_count=a["escaped_count"], initial_mass=a["initial_mass"],
-                        grain_size_cm=gsize, grain_density_gcc=gdens, extra=extra,
-                        written_by=str(a.get("dustsph_version", "?")))
+        return Snapshot(
+            Particles.concatenate(parts),
+            time=float(a["time"]),
+            step=int(a["step"]),
+            config=config,
+            t_inject=t_inject,
+            accreted_mass=a["accreted_mass"],
+            escaped_mass=a["escaped_mass"],
+            accreted_count=a["accreted_count"],
+            escaped_count=a["escaped_count"],
+            initial_mass=a["initial_mass"],
+            grain_size_cm=gsize,
+            grain_density_gcc=gdens,
+            extra=extra,
+            written_by=str(a.get("dustsph_version", "?")),
+        )
 
 
 def _config_t_inject(config: dict):

@@ -6,6 +6,7 @@ W(r, h) = w(q) / (pi h^3),   w(q) = 1 - 1.5 q^2 + 0.75 q^3 (q<1), 0.25 (2-q)^3 (
 Drag kernel D(r, h) = (10 / (9 pi)) q^2 w(q) / h^3, normalised so that
 int D(r) (x_hat . x_hat) ... d^3r = 1/3 like W (PHYSICS.md section 3), and D(0) = 0.
 """
+
 from __future__ import annotations
 
 import math

@@ -6,6 +6,7 @@ RSS of a long run grew with its substeps although nothing leaked. :class:`TrimPo
 build once ``TRIM_UPDATES`` x N particle updates have passed since the last trim: trimming at every build
 costs page faults; this keeps the RSS flat at no measurable cost (benchmarks/README.md).
 """
+
 from __future__ import annotations
 
 TRIM_UPDATES = 8  # the heap is trimmed before a tree build after TRIM_UPDATES x N particle updates

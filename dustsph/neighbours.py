@@ -23,6 +23,7 @@ Periodic boxes: ``box[k] > 0`` makes axis k periodic with that period (minimum i
 Unlike BF05's single grid of small cells (section 3.2), the tree's cost does not degrade when h spans a
 factor 1000 across the disc.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -113,29 +114,36 @@ def _build(pos, leaf):
                 rb = _extend(rb, p, pos)
                 j -= 1
         m = i
-        l = nnode
-        r = nnode + 1
+        lc = nnode
+        rc = nnode + 1
         nnode += 2
         if m == s or m == e:  # all coincident along ax: split by count
             m = (s + e) // 2
-            _bounds(idx, s, m, pos, lo, hi, l)
-            _bounds(idx, m, e, pos, lo, hi, r)
+            _bounds(idx, s, m, pos, lo, hi, lc)
+            _bounds(idx, m, e, pos, lo, hi, rc)
         else:
-            _store(lb, lo, hi, l)
-            _store(rb, lo, hi, r)
-        start[l] = s
-        end[l] = m
-        start[r] = m
-        end[r] = e
-        left[node] = l
-        right[node] = r
-        stack[sp] = l
+            _store(lb, lo, hi, lc)
+            _store(rb, lo, hi, rc)
+        start[lc] = s
+        end[lc] = m
+        start[rc] = m
+        end[rc] = e
+        left[node] = lc
+        right[node] = rc
+        stack[sp] = lc
         depth[sp] = d + 1
-        stack[sp + 1] = r
+        stack[sp + 1] = rc
         depth[sp + 1] = d + 1
         sp += 2
-    return idx, start[:nnode].copy(), end[:nnode].copy(), left[:nnode].copy(), right[:nnode].copy(), \
-        lo[:nnode].copy(), hi[:nnode].copy()
+    return (
+        idx,
+        start[:nnode].copy(),
+        end[:nnode].copy(),
+        left[:nnode].copy(),
+        right[:nnode].copy(),
+        lo[:nnode].copy(),
+        hi[:nnode].copy(),
+    )
 
 
 @nb.njit(cache=True)
@@ -222,8 +230,9 @@ class Tree:
         self.box = np.zeros(3) if box is None else np.asarray(box, dtype=np.float64)
         (self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi) = _build(self.pos, LEAF)
         # subtrees of at most N / 64 particles: enough for the threads to share, few jumps in memory
-        self.frontier, self.span, self.top = _subtrees(self.start, self.end, self.left, self.right,
-                                                      max(len(self.pos) // 64, LEAF))
+        self.frontier, self.span, self.top = _subtrees(
+            self.start, self.end, self.left, self.right, max(len(self.pos) // 64, LEAF)
+        )
         self.rank = self.leaf_of = None
         self.hmax = np.zeros(len(self.start))
         self._moved = False
@@ -231,8 +240,23 @@ class Tree:
 
     def _update(self, h: np.ndarray | None, boxes: bool) -> None:
         hh = np.empty(0) if h is None else h  # not read where only the boxes are fitted
-        _refit(self.idx, self.start, self.end, self.left, self.right, self.pos, hh, self.lo, self.hi,
-               self.hmax, self.frontier, self.span, self.top, boxes, h is not None)
+        _refit(
+            self.idx,
+            self.start,
+            self.end,
+            self.left,
+            self.right,
+            self.pos,
+            hh,
+            self.lo,
+            self.hi,
+            self.hmax,
+            self.frontier,
+            self.span,
+            self.top,
+            boxes,
+            h is not None,
+        )
 
     def refit(self, h: np.ndarray) -> None:
         """Per-node largest h from ``h`` (and the boxes, if the particles moved since they were fitted)."""
@@ -266,8 +290,18 @@ class Tree:
         if self._moved:  # boxes only (the per-node h stays that of the last refit)
             self._update(None, True)
             self._moved = False
-        return (self.pos, self.box, self.idx, self.start, self.end, self.left, self.right, self.lo, self.hi,
-                self.hmax)
+        return (
+            self.pos,
+            self.box,
+            self.idx,
+            self.start,
+            self.end,
+            self.left,
+            self.right,
+            self.lo,
+            self.hi,
+            self.hmax,
+        )
 
 
 @nb.njit(cache=True, inline="always")
@@ -290,8 +324,9 @@ def _per_particle(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.nda
     """One walk pair per target: the group walk with groups of one particle (a point box)."""
     targets = np.ascontiguousarray(targets, dtype=np.int64)
     single = np.arange(len(targets) + 1, dtype=np.int64)
-    return group_candidates(targets, single, np.ascontiguousarray(radius, dtype=np.float64), float(mode),
-                            *tree.arrays(), h)
+    return group_candidates(
+        targets, single, np.ascontiguousarray(radius, dtype=np.float64), float(mode), *tree.arrays(), h
+    )
 
 
 def gather(tree: Tree, h: np.ndarray, targets: np.ndarray, radius: np.ndarray):
@@ -359,8 +394,9 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
 
 
 @nb.njit(cache=True, parallel=True)
-def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
-                      cap):
+def _group_candidates(
+    targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, cap
+):
     """See :func:`group_candidates`. One walk per group into a slot of ``cap`` entries; the few groups
     with more candidates walk again straight into the final array. Returns (coffs, cand, largest count)."""
     ng = gstart.shape[0] - 1
@@ -379,8 +415,25 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
                 glo[g, k] = min(glo[g, k], pos[i, k])
                 ghi[g, k] = max(ghi[g, k], pos[i, k])
             grad[g] = max(grad[g], radius[t])
-        ccount[g + 1] = _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo,
-                                    hi, hmax, h, buf[g * cap:(g + 1) * cap], cap)
+        ccount[g + 1] = _walk_group(
+            glo[g],
+            ghi[g],
+            grad[g],
+            mode,
+            pos,
+            box,
+            idx,
+            start,
+            end,
+            left,
+            right,
+            lo,
+            hi,
+            hmax,
+            h,
+            buf[g * cap : (g + 1) * cap],
+            cap,
+        )
     coffs = np.cumsum(ccount)
     cmax = ccount.max() if ng else 0
     cand = np.empty(coffs[-1], IDX)
@@ -391,12 +444,31 @@ def _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, 
             for k in range(n):
                 cand[s + k] = buf[g * cap + k]
         else:
-            _walk_group(glo[g], ghi[g], grad[g], mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h,
-                        cand[s:s + n], n)
+            _walk_group(
+                glo[g],
+                ghi[g],
+                grad[g],
+                mode,
+                pos,
+                box,
+                idx,
+                start,
+                end,
+                left,
+                right,
+                lo,
+                hi,
+                hmax,
+                h,
+                cand[s : s + n],
+                n,
+            )
     return coffs, cand, cmax
 
 
-_CAP: dict[bool, int] = {}  # slot size per kind of call (groups of one or leaf groups): last largest count + 15 %
+_CAP: dict[
+    bool, int
+] = {}  # slot size per kind of call (groups of one or leaf groups): last largest count + 15 %
 _SLOTS_MAX = 1 << 24  # at most this many slot entries (128 MB) in all: larger groups walk twice
 
 
@@ -411,8 +483,9 @@ def group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, l
     ng = len(gstart) - 1
     single = ng == len(targets)
     cap = min(_CAP.get(single, 64 if single else 512), max(16, _SLOTS_MAX // max(ng, 1)))
-    coffs, cand, cmax = _group_candidates(targets, gstart, radius, mode, pos, box, idx, start, end, left,
-                                          right, lo, hi, hmax, h, cap)
+    coffs, cand, cmax = _group_candidates(
+        targets, gstart, radius, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, cap
+    )
     if ng:
         _CAP[single] = max(16, int(1.15 * cmax) + 1)
     return coffs, cand
@@ -517,7 +590,7 @@ def _leaf_groups(rank, leaf_of, targets, n):
             gstart[ng] = t
             ng += 1
     gstart[ng] = nt
-    return order, st, gstart[:ng + 1].copy()
+    return order, st, gstart[: ng + 1].copy()
 
 
 def leaf_groups(tree: Tree, targets: np.ndarray):

@@ -8,6 +8,7 @@ range, choices and the family's cross-checks, every error naming the key and wha
 Families: :class:`dustsph.config.Physics`, the set-up tables of :mod:`dustsph.setups`, the reduction grid
 :class:`dustsph.analysis.grid.GridSpec`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -19,13 +20,33 @@ import typing
 __all__ = ["Table", "describe", "json_schema", "param", "parse_setting", "show"]
 
 
-def param(default, doc: str, *, unit: str = "-", choices: tuple | None = None, gt=None, ge=None, lt=None,
-          le=None, bf05=None, nullable: bool = False):
+def param(
+    default,
+    doc: str,
+    *,
+    unit: str = "-",
+    choices: tuple | None = None,
+    gt=None,
+    ge=None,
+    lt=None,
+    le=None,
+    bf05=None,
+    nullable: bool = False,
+):
     """A table field: ``default``, a description ``doc`` and its ``unit``; allowed values by ``choices`` or
     the bounds ``gt``/``ge``/``lt``/``le``; ``bf05``: BF05's value or choice where the default differs;
     ``nullable``: None is allowed (meaning "from the data")."""
-    meta = {"doc": doc, "unit": unit, "choices": tuple(choices) if choices else None, "gt": gt, "ge": ge,
-            "lt": lt, "le": le, "bf05": bf05, "nullable": nullable}
+    meta = {
+        "doc": doc,
+        "unit": unit,
+        "choices": tuple(choices) if choices else None,
+        "gt": gt,
+        "ge": ge,
+        "lt": lt,
+        "le": le,
+        "bf05": bf05,
+        "nullable": nullable,
+    }
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -44,11 +65,19 @@ def _allowed(f: dataclasses.Field) -> str:
     m = f.metadata
     if m["choices"]:
         return "one of " + ", ".join(map(str, m["choices"]))
-    bounds = [f"{op} {m[k]:g}" for k, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
-              if m[k] is not None]
+    bounds = [
+        f"{op} {m[k]:g}"
+        for k, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="))
+        if m[k] is not None
+    ]
     kind = _kind(f)
-    what = {bool: "true or false", int: "an integer", float: "a number", str: "a text",
-            tuple: "three numbers"}.get(kind, kind.__name__)
+    what = {
+        bool: "true or false",
+        int: "an integer",
+        float: "a number",
+        str: "a text",
+        tuple: "three numbers",
+    }.get(kind, kind.__name__)
     return what + (" " + " and ".join(bounds) if bounds else "")
 
 
@@ -105,8 +134,12 @@ def show(value) -> str:
 
 
 def _in_bounds(v, m) -> bool:
-    return ((m["gt"] is None or v > m["gt"]) and (m["ge"] is None or v >= m["ge"])
-            and (m["lt"] is None or v < m["lt"]) and (m["le"] is None or v <= m["le"]))
+    return (
+        (m["gt"] is None or v > m["gt"])
+        and (m["ge"] is None or v >= m["ge"])
+        and (m["lt"] is None or v < m["lt"])
+        and (m["le"] is None or v <= m["le"])
+    )
 
 
 class Table:
@@ -193,11 +226,17 @@ def json_schema(cls, defaults: dict | None = None) -> dict:
         m = f.metadata
         kind = _kind(f)
         default = (defaults or {}).get(f.name, f.default)
-        node: dict = {"description": f"{m['doc']} [{m['unit']}]"
-                      + (f" (BF05: {show(m['bf05'])})" if m["bf05"] is not None else "")}
+        node: dict = {
+            "description": f"{m['doc']} [{m['unit']}]"
+            + (f" (BF05: {show(m['bf05'])})" if m["bf05"] is not None else "")
+        }
         if kind is tuple:
-            node.update(type="array", minItems=len(f.default), maxItems=len(f.default),
-                        items=_bounds_schema({"type": "number"}, m))
+            node.update(
+                type="array",
+                minItems=len(f.default),
+                maxItems=len(f.default),
+                items=_bounds_schema({"type": "number"}, m),
+            )
             default = list(default)
         else:
             node["type"] = {bool: "boolean", int: "integer", float: "number", str: "string"}[kind]
@@ -212,7 +251,12 @@ def json_schema(cls, defaults: dict | None = None) -> dict:
 
 
 def _bounds_schema(node: dict, m) -> dict:
-    for k, key in (("gt", "exclusiveMinimum"), ("ge", "minimum"), ("lt", "exclusiveMaximum"), ("le", "maximum")):
+    for k, key in (
+        ("gt", "exclusiveMinimum"),
+        ("ge", "minimum"),
+        ("lt", "exclusiveMaximum"),
+        ("le", "maximum"),
+    ):
         if m[k] is not None:
             node[key] = m[k]
     return node
@@ -220,6 +264,14 @@ def _bounds_schema(node: dict, m) -> dict:
 
 def describe(cls) -> list[dict]:
     """One row per field: name, default, unit, allowed values, description, BF05's value (text, or None)."""
-    return [{"name": f.name, "default": f.default, "unit": f.metadata["unit"], "allowed": _allowed(f),
-             "doc": f.metadata["doc"], "bf05": None if f.metadata["bf05"] is None else show(f.metadata["bf05"])}
-            for f in dataclasses.fields(cls)]
+    return [
+        {
+            "name": f.name,
+            "default": f.default,
+            "unit": f.metadata["unit"],
+            "allowed": _allowed(f),
+            "doc": f.metadata["doc"],
+            "bf05": None if f.metadata["bf05"] is None else show(f.metadata["bf05"]),
+        }
+        for f in dataclasses.fields(cls)
+    ]

@@ -3,6 +3,7 @@
 Species codes: GAS = 0, DUST = 1. The neighbour structure and the number density that sets h cover
 all species together (BF05 eq. 9). Arrays are float64 (ids int64, species int8), C-contiguous.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -46,7 +47,9 @@ class Particles:
         self.rho = np.zeros(n) if self.rho is None else np.ascontiguousarray(self.rho, dtype=np.float64)
         for name in ("vel", "mass", "h", "species", "ids", "rho"):
             if len(getattr(self, name)) != n:
-                raise ValueError(f"particle array {name!r} has length {len(getattr(self, name))}, expected {n}")
+                raise ValueError(
+                    f"particle array {name!r} has length {len(getattr(self, name))}, expected {n}"
+                )
 
     @property
     def n(self) -> int:
@@ -57,16 +60,27 @@ class Particles:
 
     def select(self, keep: np.ndarray) -> "Particles":
         """A new Particles with the rows where ``keep`` (bool mask or index array) holds."""
-        return Particles(self.pos[keep], self.vel[keep], self.mass[keep], self.h[keep],
-                         self.species[keep], self.ids[keep], self.rho[keep])
+        return Particles(
+            self.pos[keep],
+            self.vel[keep],
+            self.mass[keep],
+            self.h[keep],
+            self.species[keep],
+            self.ids[keep],
+            self.rho[keep],
+        )
 
     def copy(self) -> "Particles":
         return self.select(np.arange(self.n))
 
     @staticmethod
     def concatenate(parts: list["Particles"]) -> "Particles":
-        return Particles(*(np.concatenate([getattr(p, a) for p in parts])
-                           for a in ("pos", "vel", "mass", "h", "species", "ids", "rho")))
+        return Particles(
+            *(
+                np.concatenate([getattr(p, a) for p in parts])
+                for a in ("pos", "vel", "mass", "h", "species", "ids", "rho")
+            )
+        )
 
     def validate(self) -> None:
         """Raise ValueError if masses or h are not positive or any value is not finite."""
@@ -80,6 +94,10 @@ class Particles:
             raise ValueError(f"particle {int(self.ids[i])}: mass {float(self.mass[i])!r} must be > 0")
         if np.any(self.h <= 0):
             i = int(np.argmin(self.h))
-            raise ValueError(f"particle {int(self.ids[i])}: smoothing_length {float(self.h[i])!r} must be > 0")
+            raise ValueError(
+                f"particle {int(self.ids[i])}: smoothing_length {float(self.h[i])!r} must be > 0"
+            )
         if not np.all(np.isin(self.species, list(SPECIES_NAMES))):
-            raise ValueError(f"unknown species codes {sorted(set(self.species.tolist()) - set(SPECIES_NAMES))}")
+            raise ValueError(
+                f"unknown species codes {sorted(set(self.species.tolist()) - set(SPECIES_NAMES))}"
+            )

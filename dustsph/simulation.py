@@ -3,6 +3,7 @@
 (:mod:`dustsph.integrate`) or by cycles of block steps (:mod:`dustsph.blocksteps`). The evaluation of
 densities and forces is :mod:`dustsph.evaluation`; the carried grains are :class:`dustsph.attach.Carriers`.
 """
+
 from __future__ import annotations
 
 import math
@@ -53,9 +54,20 @@ class Simulation:
         self.state = State(snap.particles)
         self.regime_counts = np.zeros(len(REGIME_NAMES), np.int64)  # drag pairs per regime, whole run
         self.last_regimes = np.zeros(len(REGIME_NAMES), np.int64)  # those of the last evaluation
-        self.stats = {"drag_substeps": 0, "cg_iterations": 0, "grav_substeps_max": 0, "grav_substeps_mean": 0.0}
-        self.timers = {"neighbours+h": 0.0, "density": 0.0, "forces": 0.0, "drag": 0.0, "gravity": 0.0,
-                       "kicks+bins": 0.0}
+        self.stats = {
+            "drag_substeps": 0,
+            "cg_iterations": 0,
+            "grav_substeps_max": 0,
+            "grav_substeps_mean": 0.0,
+        }
+        self.timers = {
+            "neighbours+h": 0.0,
+            "density": 0.0,
+            "forces": 0.0,
+            "drag": 0.0,
+            "gravity": 0.0,
+            "kicks+bins": 0.0,
+        }
         self.updates = 0  # particle updates: particles receiving new densities and forces
         self.trim = TrimPolicy()
         self.offs = self.nbr = self.coef = None  # neighbour lists and pair drag coefficients of the targets
@@ -70,7 +82,7 @@ class Simulation:
             vpred = np.asarray(extra["vel_pred"])
         else:
             vpred = p.vel
-        on = (ph.drag_attach > 0 and not ph.backreaction and ph.drag_scheme == "implicit" and p.count(DUST) > 0)
+        on = ph.drag_attach > 0 and not ph.backreaction and ph.drag_scheme == "implicit" and p.count(DUST) > 0
         self.carriers = Carriers(self.state, self.c.box, on, extra)
         evaluate(self, vpred)
 
@@ -114,7 +126,8 @@ class Simulation:
 
     # ---------------------------------------------------------------------------------------- steps
     def particle_timesteps(self, rows: np.ndarray | None = None) -> np.ndarray:
-        """Step limits of the particles ``rows`` (default all): :func:`dustsph.timestep.particle_timesteps`."""
+        """Step limits of the particles ``rows`` (default all):
+        :func:`dustsph.timestep.particle_timesteps`."""
         rows = np.arange(self.state.n, dtype=np.int64) if rows is None else np.asarray(rows, dtype=np.int64)
         return timestep.particle_timesteps(self, rows)
 

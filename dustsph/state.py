@@ -6,6 +6,7 @@ one entry per particle (so none can be added without being listed: an unlisted a
 of accreted or escaped particles; arrays of row indices (``ROW_FIELDS``: a grain's carrier) are remapped to
 the new rows. Arrays that are None (not used by the run, or not yet computed) stay None.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -8,6 +8,7 @@ and ``reduce`` are those of the repository's ``config.yaml`` (the default study)
 (an absent key takes the code's default). :func:`check_study` adds what a schema cannot express (one key
 against another, duplicate grain sizes), with one-line messages naming the key.
 """
+
 from __future__ import annotations
 
 import copy
@@ -21,9 +22,15 @@ SCHEMA_PATH = REPO / "workflow" / "schemas" / "config.schema.yaml"
 CONFIG_PATH = REPO / "config.yaml"
 
 #: physics keys the study sets in another block
-MANAGED = {"grain_size_cm": "dust.sizes", "grain_density_gcc": "dust.grain_density_gcc", "drag_scheme": "dust.drag",
-           "backreaction": "dust.backreaction", "zeta": "disc.zeta", "av_beta": "disc.av_beta",
-           "av_switch": "disc.av_switch"}
+MANAGED = {
+    "grain_size_cm": "dust.sizes",
+    "grain_density_gcc": "dust.grain_density_gcc",
+    "drag_scheme": "dust.drag",
+    "backreaction": "dust.backreaction",
+    "zeta": "disc.zeta",
+    "av_beta": "disc.av_beta",
+    "av_switch": "disc.av_switch",
+}
 
 
 def study_schema(schema_path=SCHEMA_PATH, config_path=CONFIG_PATH) -> dict:
@@ -35,17 +42,23 @@ def study_schema(schema_path=SCHEMA_PATH, config_path=CONFIG_PATH) -> dict:
     from .setups.disc import Params as DiscParams
 
     schema = yaml.safe_load(Path(schema_path).read_text())
-    study = yaml.safe_load(Path(config_path).read_text()) if config_path and Path(config_path).is_file() else {}
+    study = (
+        yaml.safe_load(Path(config_path).read_text()) if config_path and Path(config_path).is_file() else {}
+    )
     props = schema["properties"]
     props["disc"]["properties"] = json_schema(DiscParams, (study or {}).get("disc"))["properties"]
     physics = json_schema(Physics)["properties"]
     for node in physics.values():
         del node["default"]  # an absent key takes the code's default; no key is filled in
-    props["physics"]["properties"] = physics  # the MANAGED keys are refused by check_study, naming their block
+    props["physics"]["properties"] = (
+        physics  # the MANAGED keys are refused by check_study, naming their block
+    )
     reduce_ = props["reduce"]
     resources = reduce_["properties"]["resources"]
-    reduce_["properties"] = {**json_schema(GridSpec, (study or {}).get("reduce"))["properties"],
-                             "resources": resources}
+    reduce_["properties"] = {
+        **json_schema(GridSpec, (study or {}).get("reduce"))["properties"],
+        "resources": resources,
+    }
     return schema
 
 
@@ -102,8 +115,9 @@ def format_validation_error(err) -> str:
         unknown = [k for k in err.instance if k not in known]
         if unknown:
             where = f"{key}." if err.absolute_path else ""
-            return (f"config error: {where}{unknown[0]} is not a known key"
-                    + (f"; allowed: {', '.join(known)}" if known else ""))
+            return f"config error: {where}{unknown[0]} is not a known key" + (
+                f"; allowed: {', '.join(known)}" if known else ""
+            )
         return f"config error at {key}: {err.message}"
     desc = err.schema.get("description", "")
     if not desc and err.parent is not None:
@@ -151,8 +165,9 @@ def check_study(cfg: dict) -> None:
         cm = parse_length_cm(s)
         for j, (t, tcm) in enumerate(seen):  # '1mm' and '1000um' would be the same run twice
             if math.isclose(cm, tcm, rel_tol=1e-9):
-                raise ValueError(f"config error: dust.sizes[{i}] = {s!r} is the same grain size as "
-                                 f"dust.sizes[{j}] = {t!r}")
+                raise ValueError(
+                    f"config error: dust.sizes[{i}] = {s!r} is the same grain size as dust.sizes[{j}] = {t!r}"
+                )
         seen.append((s, cm))
     for sec in ("relax", "dust"):
         for k in ("duration", "dt_out"):
@@ -162,8 +177,10 @@ def check_study(cfg: dict) -> None:
     for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
         path = initial.get(k)
         if path and not Path(path).is_file():
-            raise ValueError(f"config error: initial_gas.{k} = {path!r}: no such file (relative to the working "
-                             f"directory {Path.cwd()})")
+            raise ValueError(
+                f"config error: initial_gas.{k} = {path!r}: no such file (relative to the working "
+                f"directory {Path.cwd()})"
+            )
     if initial.get("infile") and not initial.get("file"):
         raise ValueError("config error: initial_gas.infile is set but initial_gas.file is not")
 

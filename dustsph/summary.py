@@ -3,25 +3,30 @@
 For each run (the snapshots of one grain size) :func:`run_summary` measures, at its latest snapshot:
 
 - the Stokes number range at the dust particles, St = Omega_K t_s with the Epstein stopping time
-  t_s = s rho_int / (rho_gas c_s) (BF05 eq. 19), rho_gas interpolated with the SPH kernel at each dust particle
-  (the gather sum of :mod:`dustsph.density`, with the snapshot's h), Omega_K and c_s at its cylindrical radius;
+  t_s = s rho_int / (rho_gas c_s) (BF05 eq. 19), rho_gas interpolated with the SPH kernel at each dust
+  particle
+  (the gather sum of :mod:`dustsph.density`, with the snapshot's h), Omega_K and c_s at its cylindrical
+  radius;
   also the fraction of dust particles whose mean free path puts them in the Stokes regime (s > 9 lambda / 4,
   lambda = m_H2 / (sigma_H2 rho_gas)), where the Epstein St is only indicative;
 - the radius where mu = 1/(Omega t_s) = 1 in the midplane (BF05 eq. 21, Fig. 3), from the azimuthally averaged
   midplane gas density (:func:`dustsph.analysis.interpolate.azimuthal_average`); mu > 1 is drag-dominated;
 - the mass accreted by the star and the particles that escaped (counts and masses, gas and dust), and the
   mass balance |particles + accreted + escaped - initial| / initial;
-- the resolution: h/H for the gas particles, H = c_s / Omega_K, as the median per radial bin (8 log bins, as the
+- the resolution: h/H for the gas particles, H = c_s / Omega_K, as the median per radial bin (8 log bins, as
+the
   run log's resolution line); where the median exceeds 1 the disc's vertical structure is unresolved
   (BF05 section 3.5);
 - the equivalent Shakura-Sunyaev viscosity alpha_SS ~ zeta <h> / (10 H) (PHYSICS.md section 2) per radial bin
   (the zeta term only: the beta term needs the switch values of the run, which its run log reports);
-- the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price 2012),
+- the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price
+2012),
   among the grains the pair drag acts on (those carried by gas particles, dustsph.attach, take none).
 
 Flags (warnings that make a run untrustworthy at a glance) use the thresholds below. :func:`format_summary`
 renders the dictionary as a fixed-width table with the flags under it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -60,7 +65,8 @@ def _physics(snap) -> Physics:
 
 
 def _peek(path: Path):
-    """(time, grain_size_cm or None) of a snapshot without loading its arrays; ValueError if not a snapshot."""
+    """(time, grain_size_cm or None) of a snapshot without loading its arrays; ValueError if not a
+    snapshot."""
     import h5py
 
     from .io import SCHEMA
@@ -94,8 +100,14 @@ def _disc_geometry(snap, phys):
 def _stokes(snap, phys, geom, rho_g):
     p = snap.particles
     dust = p.species == DUST
-    out = {"min": None, "median": None, "max": None, "n_without_gas": 0, "stokes_regime_fraction": None,
-           "overdamped_fraction": None}
+    out = {
+        "min": None,
+        "median": None,
+        "max": None,
+        "n_without_gas": 0,
+        "stokes_regime_fraction": None,
+        "overdamped_fraction": None,
+    }
     if not np.any(dust) or snap.grain_size_cm is None:
         return out
     s = units.cm_to_code(snap.grain_size_cm)
@@ -116,8 +128,11 @@ def _stokes(snap, phys, geom, rho_g):
         # grains carried by a gas particle (t_s << dt; restart data carrier_id >= 0) take no pair drag
         cid = (snap.extra or {}).get("carrier_id")
         paired = ok if cid is None or len(cid) != p.n else ok & (np.asarray(cid)[dust] < 0)
-        out["overdamped_fraction"] = _f(np.mean(diagnostics.overdamped(p.h[dust][paired], cs_d[paired],
-                                                                      ts[paired])) if np.any(paired) else 0.0)
+        out["overdamped_fraction"] = _f(
+            np.mean(diagnostics.overdamped(p.h[dust][paired], cs_d[paired], ts[paired]))
+            if np.any(paired)
+            else 0.0
+        )
     return out
 
 
@@ -167,9 +182,16 @@ def _mu_one_radius(snap, phys, geom):
 def _resolution(snap, phys, geom):
     p = snap.particles
     gas = p.species == GAS
-    res = {"unresolved_fraction": None, "unresolved_R_au": None, "h_over_H_unresolved_median": None,
-           "h_over_H_max_bin": None, "alpha_ss_min": None, "alpha_ss_max": None, "alpha_ss_at_R0": None,
-           "bins": []}
+    res = {
+        "unresolved_fraction": None,
+        "unresolved_R_au": None,
+        "h_over_H_unresolved_median": None,
+        "h_over_H_max_bin": None,
+        "alpha_ss_min": None,
+        "alpha_ss_max": None,
+        "alpha_ss_at_R0": None,
+        "bins": [],
+    }
     if geom is None or np.count_nonzero(gas) < 10:
         return res
     R, omega, cs = (a[gas] for a in geom)
@@ -181,8 +203,14 @@ def _resolution(snap, phys, geom):
     for a, b, sel in diagnostics.radial_bins(R, N_BINS):
         hh = float(np.median(ratio[sel]))
         alpha = diagnostics.alpha_ss(float(phys.zeta), hh)
-        res["bins"].append({"R_au": [_f(units.code_to_au(a)), _f(units.code_to_au(b))], "h_over_H": _f(hh),
-                            "alpha_ss": _f(alpha), "n_gas": int(sel.sum())})
+        res["bins"].append(
+            {
+                "R_au": [_f(units.code_to_au(a)), _f(units.code_to_au(b))],
+                "h_over_H": _f(hh),
+                "alpha_ss": _f(alpha),
+                "n_gas": int(sel.sum()),
+            }
+        )
         alphas.append(alpha)
         if hh > 1:
             unres_edges.append((a, b))
@@ -193,7 +221,10 @@ def _resolution(snap, phys, geom):
     if np.any(un):
         res["h_over_H_unresolved_median"] = _f(np.median(ratio[un]))
     if unres_edges:
-        res["unresolved_R_au"] = [_f(units.code_to_au(unres_edges[0][0])), _f(units.code_to_au(unres_edges[-1][1]))]
+        res["unresolved_R_au"] = [
+            _f(units.code_to_au(unres_edges[0][0])),
+            _f(units.code_to_au(unres_edges[-1][1])),
+        ]
     if res["bins"]:
         res["h_over_H_max_bin"] = max(b["h_over_H"] for b in res["bins"])
         res["alpha_ss_min"], res["alpha_ss_max"] = _f(min(alphas)), _f(max(alphas))
@@ -214,7 +245,9 @@ def _summarise_run(paths_times, group_key):
     m = snap.species_mass()
     init = snap.initial_mass
     total0 = float(init.sum())
-    balance = abs(float((m + snap.accreted_mass + snap.escaped_mass - init).sum())) / total0 if total0 > 0 else 0.0
+    balance = (
+        abs(float((m + snap.accreted_mass + snap.escaped_mass - init).sum())) / total0 if total0 > 0 else 0.0
+    )
     t_inj = snap.t_inject
     with np.errstate(divide="ignore", invalid="ignore"):
         frac = np.where(init > 0, snap.accreted_mass / np.where(init > 0, init, 1.0), 0.0)
@@ -235,12 +268,22 @@ def _summarise_run(paths_times, group_key):
         "mu1_radius_au": mu_cross,
         "mu_gt_1": mu_where,
         "mu_midplane_range": mu_range,
-        "accreted": {"mass_gas_msun": _f(snap.accreted_mass[GAS]), "mass_dust_msun": _f(snap.accreted_mass[DUST]),
-                     "fraction_gas": _f(frac[GAS]), "fraction_dust": _f(frac[DUST]),
-                     "count_gas": int(snap.accreted_count[GAS]), "count_dust": int(snap.accreted_count[DUST])},
-        "escaped": {"mass_gas_msun": _f(snap.escaped_mass[GAS]), "mass_dust_msun": _f(snap.escaped_mass[DUST]),
-                    "fraction_gas": _f(efrac[GAS]), "fraction_dust": _f(efrac[DUST]),
-                    "count_gas": int(snap.escaped_count[GAS]), "count_dust": int(snap.escaped_count[DUST])},
+        "accreted": {
+            "mass_gas_msun": _f(snap.accreted_mass[GAS]),
+            "mass_dust_msun": _f(snap.accreted_mass[DUST]),
+            "fraction_gas": _f(frac[GAS]),
+            "fraction_dust": _f(frac[DUST]),
+            "count_gas": int(snap.accreted_count[GAS]),
+            "count_dust": int(snap.accreted_count[DUST]),
+        },
+        "escaped": {
+            "mass_gas_msun": _f(snap.escaped_mass[GAS]),
+            "mass_dust_msun": _f(snap.escaped_mass[DUST]),
+            "fraction_gas": _f(efrac[GAS]),
+            "fraction_dust": _f(efrac[DUST]),
+            "count_gas": int(snap.escaped_count[GAS]),
+            "count_dust": int(snap.escaped_count[DUST]),
+        },
         "mass_balance": _f(balance),
         "resolution": _resolution(snap, phys, geom),
     }
@@ -259,25 +302,39 @@ def _flags(s, phys):
     th["overdamped_dust_fraction"] = float(phys.h_over_cs_ts_warn)
     r = s["resolution"]
     if r["unresolved_fraction"] is not None and r["unresolved_fraction"] > th["unresolved_gas_fraction"]:
-        where = (f" at R = {r['unresolved_R_au'][0]:.3g}-{r['unresolved_R_au'][1]:.3g} au"
-                 if r["unresolved_R_au"] else "")
-        flags.append(f"unresolved: h > H for {_pct(r['unresolved_fraction'])} of the gas{where} "
-                     f"(median h/H {r['h_over_H_unresolved_median']:.2g}; BF05 section 3.5)")
+        where = (
+            f" at R = {r['unresolved_R_au'][0]:.3g}-{r['unresolved_R_au'][1]:.3g} au"
+            if r["unresolved_R_au"]
+            else ""
+        )
+        flags.append(
+            f"unresolved: h > H for {_pct(r['unresolved_fraction'])} of the gas{where} "
+            f"(median h/H {r['h_over_H_unresolved_median']:.2g}; BF05 section 3.5)"
+        )
     st = s["stokes"]
     if st["overdamped_fraction"] is not None and st["overdamped_fraction"] > th["overdamped_dust_fraction"]:
-        flags.append(f"overdamped: h > c_s t_s for {_pct(st['overdamped_fraction'])} of the dust "
-                     "(two-fluid SPH overdamps there, Laibe & Price 2012)")
-    if st["stokes_regime_fraction"] is not None and st["stokes_regime_fraction"] > th["stokes_regime_fraction"]:
-        flags.append(f"drag regime: {_pct(st['stokes_regime_fraction'])} of the dust is in the Stokes regime "
-                     "(s > 9 lambda / 4): the Epstein Stokes numbers above are indicative only")
+        flags.append(
+            f"overdamped: h > c_s t_s for {_pct(st['overdamped_fraction'])} of the dust "
+            "(two-fluid SPH overdamps there, Laibe & Price 2012)"
+        )
+    if (
+        st["stokes_regime_fraction"] is not None
+        and st["stokes_regime_fraction"] > th["stokes_regime_fraction"]
+    ):
+        flags.append(
+            f"drag regime: {_pct(st['stokes_regime_fraction'])} of the dust is in the Stokes regime "
+            "(s > 9 lambda / 4): the Epstein Stokes numbers above are indicative only"
+        )
     if st["n_without_gas"]:
         flags.append(f"{st['n_without_gas']} dust particle(s) have no gas within their kernel (no drag)")
     esc = s["escaped"]["fraction_dust"]
     if esc is not None and esc > th["escaped_dust_fraction"]:
         flags.append(f"escaped: {_pct(esc)} of the dust mass left the domain")
     if r["alpha_ss_max"] is not None and r["alpha_ss_max"] > th["alpha_ss_max"]:
-        flags.append(f"viscous: alpha_SS up to {r['alpha_ss_max']:.2g} (> {th['alpha_ss_max']:g}); "
-                     "artificial viscosity drives the gas evolution")
+        flags.append(
+            f"viscous: alpha_SS up to {r['alpha_ss_max']:.2g} (> {th['alpha_ss_max']:g}); "
+            "artificial viscosity drives the gas evolution"
+        )
     if s["mass_balance"] is not None and s["mass_balance"] > th["mass_balance"]:
         flags.append(f"mass balance off by {s['mass_balance']:.2g} (relative)")
     return flags
@@ -297,8 +354,10 @@ def run_summary(snapshot_paths) -> dict:
 
     Returns
     -------
-    dict (JSON-serialisable) with ``dustsph_version``, ``thresholds``, ``runs`` (a list sorted by grain size, gas
-    only first; each with ``grain_label``, ``stokes`` {min, median, max, ...}, ``mu1_radius_au``, ``accreted``,
+    dict (JSON-serialisable) with ``dustsph_version``, ``thresholds``, ``runs`` (a list sorted by grain size,
+    gas
+    only first; each with ``grain_label``, ``stokes`` {min, median, max, ...}, ``mu1_radius_au``,
+    ``accreted``,
     ``escaped``, ``resolution`` {unresolved_fraction, unresolved_R_au, alpha_ss_min/max/at_R0, bins},
     ``flags`` and ``trustworthy``) and ``trustworthy`` (all runs).
 
@@ -318,8 +377,12 @@ def run_summary(snapshot_paths) -> dict:
     for key in sorted(groups, key=lambda g: -1.0 if g is None else g):
         pts = sorted(groups[key], key=lambda ft: ft[1])
         runs.append(_summarise_run(pts, key))
-    return {"dustsph_version": __version__, "thresholds": dict(THRESHOLDS), "runs": runs,
-            "trustworthy": all(r["trustworthy"] for r in runs)}
+    return {
+        "dustsph_version": __version__,
+        "thresholds": dict(THRESHOLDS),
+        "runs": runs,
+        "trustworthy": all(r["trustworthy"] for r in runs),
+    }
 
 
 def _g(x, fmt="{:.2g}"):
@@ -328,41 +391,77 @@ def _g(x, fmt="{:.2g}"):
 
 def format_summary(summary: dict) -> str:
     """The summary as a fixed-width table (one row per grain size) followed by the flags of each run."""
-    head = ["size", "t-t_inj[yr]", "St min/median/max", "R(mu=1)[au]", "accreted dust", "escaped g/d",
-            "h>H (gas)", "alpha_SS", "verdict"]
+    head = [
+        "size",
+        "t-t_inj[yr]",
+        "St min/median/max",
+        "R(mu=1)[au]",
+        "accreted dust",
+        "escaped g/d",
+        "h>H (gas)",
+        "alpha_SS",
+        "verdict",
+    ]
     rows = []
     for r in summary.get("runs", []):
         st = r["stokes"]
         stokes = "-" if st["min"] is None else f"{st['min']:.2g}/{st['median']:.2g}/{st['max']:.2g}"
         if r["mu1_radius_au"]:
-            mu = ",".join(f"{x:.3g}" for x in r["mu1_radius_au"]) + (f" (>1 {r['mu_gt_1']})"
-                                                                   if r["mu_gt_1"] in ("inside", "outside") else "")
+            mu = ",".join(f"{x:.3g}" for x in r["mu1_radius_au"]) + (
+                f" (>1 {r['mu_gt_1']})" if r["mu_gt_1"] in ("inside", "outside") else ""
+            )
         else:
             mu = {"everywhere": "mu>1 all R", "nowhere": "mu<1 all R"}.get(r["mu_gt_1"], "-")
         acc = r["accreted"]
-        accs = "-" if not r["n_dust"] and not acc["count_dust"] else (
-            f"{acc['mass_dust_msun']:.2g} Msun ({_pct(acc['fraction_dust'] or 0.0)})")
+        accs = (
+            "-"
+            if not r["n_dust"] and not acc["count_dust"]
+            else (f"{acc['mass_dust_msun']:.2g} Msun ({_pct(acc['fraction_dust'] or 0.0)})")
+        )
         esc = r["escaped"]
         escs = f"{esc['count_gas']}/{esc['count_dust']}"
         res = r["resolution"]
         if res["unresolved_fraction"] is None:
             hh = "-"
         elif res["unresolved_R_au"]:
-            hh = (f"{_pct(res['unresolved_fraction'])} {res['unresolved_R_au'][0]:.3g}-"
-                  f"{res['unresolved_R_au'][1]:.3g}au h/H {res['h_over_H_unresolved_median']:.2g}")
+            hh = (
+                f"{_pct(res['unresolved_fraction'])} {res['unresolved_R_au'][0]:.3g}-"
+                f"{res['unresolved_R_au'][1]:.3g}au h/H {res['h_over_H_unresolved_median']:.2g}"
+            )
         elif res["unresolved_fraction"] > 0:
             hh = f"{_pct(res['unresolved_fraction'])} h/H {res['h_over_H_unresolved_median']:.2g}"
         else:
             hh = "resolved"
         alpha = "-" if res["alpha_ss_min"] is None else f"{res['alpha_ss_min']:.2g}-{res['alpha_ss_max']:.2g}"
         verdict = "OK" if r["trustworthy"] else f"CHECK ({len(r['flags'])})"
-        rows.append([r["grain_label"], _g(r["time_since_injection_yr"], "{:.4g}"), stokes, mu, accs, escs, hh,
-                     alpha, verdict])
+        rows.append(
+            [
+                r["grain_label"],
+                _g(r["time_since_injection_yr"], "{:.4g}"),
+                stokes,
+                mu,
+                accs,
+                escs,
+                hh,
+                alpha,
+                verdict,
+            ]
+        )
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
-    line = lambda cells: "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()
-    out = [f"dustsph run summary (dustsph {summary.get('dustsph_version', '?')}): "
-           + ("all runs pass the checks" if summary.get("trustworthy") else "some runs need a look (flags below)"),
-           line(head), line(["-" * w for w in widths])]
+
+    def line(cells):
+        return "  ".join(str(c).ljust(w) for c, w in zip(cells, widths)).rstrip()
+
+    out = [
+        f"dustsph run summary (dustsph {summary.get('dustsph_version', '?')}): "
+        + (
+            "all runs pass the checks"
+            if summary.get("trustworthy")
+            else "some runs need a look (flags below)"
+        ),
+        line(head),
+        line(["-" * w for w in widths]),
+    ]
     out += [line(r) for r in rows]
     flagged = [r for r in summary.get("runs", []) if r["flags"]]
     if flagged:
@@ -370,8 +469,10 @@ def format_summary(summary: dict) -> str:
         for r in flagged:
             for fl in r["flags"]:
                 out.append(f"  {r['grain_label']}: {fl}")
-    out.append("St = Omega t_s (Epstein) at the dust particles; R(mu=1): midplane; h>H: gas particles with "
-               "h > c_s/Omega (fraction, radii, median h/H); alpha_SS ~ zeta <h>/(10 H) over radius.")
+    out.append(
+        "St = Omega t_s (Epstein) at the dust particles; R(mu=1): midplane; h>H: gas particles with "
+        "h > c_s/Omega (fraction, radii, median h/H); alpha_SS ~ zeta <h>/(10 H) over radius."
+    )
     return "\n".join(out)
 
 
@@ -387,7 +488,8 @@ def _cmd_summary(args):
 
 
 def register(subparsers) -> None:
-    """Add ``dustsph summary PATH... [--json] [-o FILE] [--json-output FILE]`` (once: a second call does nothing)."""
+    """Add ``dustsph summary PATH... [--json] [-o FILE] [--json-output FILE]`` (once: a second call does
+    nothing)."""
     if "summary" in subparsers.choices:
         return
     s = subparsers.add_parser("summary", help="trust-at-a-glance summary of runs (one row per grain size)")

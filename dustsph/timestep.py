@@ -11,6 +11,7 @@
 A NaN input gives a NaN limit (min propagates NaN as np.minimum), and a limit that is NaN or not positive
 stops the run naming the particle. The implicit drag substeps of a kick follow from the same t_s.
 """
+
 from __future__ import annotations
 
 import numba as nb
@@ -21,8 +22,26 @@ from .particles import DUST, GAS
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _step_limits(rows, cs, vsig, h, acc, trace, pos, species, courant, zeta, beta, force_factor, drag3,
-                 drag_fac, dt_orbit, m_star, dt_max, out):
+def _step_limits(
+    rows,
+    cs,
+    vsig,
+    h,
+    acc,
+    trace,
+    pos,
+    species,
+    courant,
+    zeta,
+    beta,
+    force_factor,
+    drag3,
+    drag_fac,
+    dt_orbit,
+    m_star,
+    dt_max,
+    out,
+):
     """Step limit of each of ``rows`` (module docstring): drag3 = 3 explicit_drag_factor (0: no drag
     limit), drag_fac 2 with backreaction; dt_orbit > 0 and dt_max > 0 switch those limits on."""
     for t in nb.prange(rows.shape[0]):
@@ -69,16 +88,35 @@ def particle_timesteps(sim, rows: np.ndarray) -> np.ndarray:
     explicit = sim.has_drag and ph.drag_scheme == "explicit"
     orbit = float(ph.dt_orbit) if ph.gravity and ph.dt_orbit > 0 else 0.0
     out = np.empty(len(rows))
-    _step_limits(rows, s.cs, s.vsig, p.h, s.acc, s.trace, p.pos, p.species, float(ph.courant), float(ph.zeta),
-                 float(ph.av_beta), float(ph.force_factor), float(ph.explicit_drag_factor) * 3.0 if explicit else 0.0,
-                 2.0 if ph.backreaction else 1.0, orbit, float(ph.M_star), float(ph.dt_max), out)
+    _step_limits(
+        rows,
+        s.cs,
+        s.vsig,
+        p.h,
+        s.acc,
+        s.trace,
+        p.pos,
+        p.species,
+        float(ph.courant),
+        float(ph.zeta),
+        float(ph.av_beta),
+        float(ph.force_factor),
+        float(ph.explicit_drag_factor) * 3.0 if explicit else 0.0,
+        2.0 if ph.backreaction else 1.0,
+        orbit,
+        float(ph.M_star),
+        float(ph.dt_max),
+        out,
+    )
     b = _first_not_positive(out)  # NaN or not positive: no bin could hold it
     if b >= 0:
         i = rows[b]
-        raise SimulationError(f"t={sim.time:.6g}: step limit {out[b]:.6g} of particle id "
-                              f"{int(p.ids[i])} (h {p.h[i]:.6g}, c_s {s.cs[i]:.6g}, |a| "
-                              f"{np.linalg.norm(s.acc[i]):.6g}); {int(np.sum(~(out > 0)))} particle(s) without "
-                              f"a finite positive step")
+        raise SimulationError(
+            f"t={sim.time:.6g}: step limit {out[b]:.6g} of particle id "
+            f"{int(p.ids[i])} (h {p.h[i]:.6g}, c_s {s.cs[i]:.6g}, |a| "
+            f"{np.linalg.norm(s.acc[i]):.6g}); {int(np.sum(~(out > 0)))} particle(s) without "
+            f"a finite positive step"
+        )
     return out
 
 
@@ -102,8 +140,14 @@ def drag_substeps(ph, trace, targets: np.ndarray, tau: np.ndarray) -> np.ndarray
     if int(ph.drag_substeps) > 0:
         return np.full(len(targets), int(ph.drag_substeps), np.int64)
     n = np.empty(len(targets), np.int64)
-    _drag_substep_counts(targets, trace, np.ascontiguousarray(tau, dtype=np.float64),
-                         float(ph.drag_substep_factor), float(ph.drag_max_substeps), n)
+    _drag_substep_counts(
+        targets,
+        trace,
+        np.ascontiguousarray(tau, dtype=np.float64),
+        float(ph.drag_substep_factor),
+        float(ph.drag_max_substeps),
+        n,
+    )
     return n
 
 

@@ -6,6 +6,7 @@ Constants are CODATA 2018 / IAU 2015 nominal values (as in astropy.constants).
 Everything inside the code is in code units; conversions happen only at the edges
 (set-ups, reductions, figures) through the functions and factors below.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,7 +19,9 @@ YR_S = 3.15576e7  # s (Julian year)
 KB_CGS = 1.380649e-16  # erg/K
 MH_G = 1.67262192369e-24  # proton mass, g (used as hydrogen mass)
 M_H2_G = 2.0 * 1.00784 * 1.66053906660e-24  # H2 molecule mass, g
-SIGMA_H2_CM2 = 2.0e-15  # H2 collision cross-section, cm^2 (Chapman & Cowling value used by Stepinski & Valageas 1996)
+SIGMA_H2_CM2 = (
+    2.0e-15  # H2 collision cross-section, cm^2 (Chapman & Cowling value used by Stepinski & Valageas 1996)
+)
 
 # --- code units -------------------------------------------------------------------
 UMASS_G = MSUN_G
@@ -86,14 +89,18 @@ def parse_length_cm(text) -> float:
     else:
         s = str(text).strip()
         num = s.rstrip("abcdefghijklmnopqrstuvwxyz")
-        unit = s[len(num):] or "cm"
+        unit = s[len(num) :] or "cm"
         try:
             value = float(num)
         except ValueError:
-            raise ValueError(f"grain size {text!r} is not a number with a unit (allowed units: "
-                             f"{', '.join(_SIZE_UNITS)}; e.g. '1mm', '10cm', '0.1')") from None
+            raise ValueError(
+                f"grain size {text!r} is not a number with a unit (allowed units: "
+                f"{', '.join(_SIZE_UNITS)}; e.g. '1mm', '10cm', '0.1')"
+            ) from None
         if unit not in _SIZE_UNITS:
-            raise ValueError(f"grain size {text!r} has unknown unit {unit!r}; allowed: {', '.join(_SIZE_UNITS)}")
+            raise ValueError(
+                f"grain size {text!r} has unknown unit {unit!r}; allowed: {', '.join(_SIZE_UNITS)}"
+            )
     if not math.isfinite(value) or value <= 0:
         raise ValueError(f"grain size {text!r} must be positive and finite")
     return value * _SIZE_UNITS[unit]
@@ -122,5 +129,6 @@ def parse_time(text) -> float:
     try:
         return float(s)
     except ValueError:
-        raise ValueError(f"time {text!r}: expected a number (code units) or a number with 'yr' or 'orbits'") \
-            from None
+        raise ValueError(
+            f"time {text!r}: expected a number (code units) or a number with 'yr' or 'orbits'"
+        ) from None

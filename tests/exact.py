@@ -1,4 +1,5 @@
 """Exact reference solutions written for the tests (PHYSICS.md section 7)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -60,10 +61,15 @@ def dustywave(x, t, rho_g, rho_d, K, cs, amplitude, wavelength):
     v = A cs sin kx. Returns (v_gas, v_dust, rho_gas, rho_dust) at x, t from the 4x4 linear system
     (its eigenvalues are the roots of the dispersion cubic of PHYSICS.md section 7)."""
     k = 2 * np.pi / wavelength
-    A = np.array([[0, 0, -1j * k * rho_g, 0],
-                  [0, 0, 0, -1j * k * rho_d],
-                  [-1j * k * cs**2 / rho_g, 0, -K / rho_g, K / rho_g],
-                  [0, 0, K / rho_d, -K / rho_d]], dtype=complex)
+    A = np.array(
+        [
+            [0, 0, -1j * k * rho_g, 0],
+            [0, 0, 0, -1j * k * rho_d],
+            [-1j * k * cs**2 / rho_g, 0, -K / rho_g, K / rho_g],
+            [0, 0, K / rho_d, -K / rho_d],
+        ],
+        dtype=complex,
+    )
     y0 = np.array([rho_g * amplitude, rho_d * amplitude, amplitude * cs, amplitude * cs], dtype=complex)
     y = expm(A * t) @ y0
     phase = np.exp(1j * k * np.asarray(x))
@@ -84,7 +90,7 @@ def settling_grain(z0, times, ts0, H, omega, dt=1e-3):
     y = np.array([np.asarray(z0, dtype=float), np.zeros(len(z0))])
 
     def f(y):
-        return np.array([y[1], -omega**2 * y[0] - y[1] / (ts0 * np.exp(0.5 * (y[0] / H) ** 2))])
+        return np.array([y[1], -(omega**2) * y[0] - y[1] / (ts0 * np.exp(0.5 * (y[0] / H) ** 2))])
 
     out, t = [], 0.0
     for T in times:

@@ -3,7 +3,8 @@
 - Settling column (relaxed lattice at 100 au, BF05's midplane density), 10 um grains on top of the gas with
   drag_attach = 1 (attached where t_s < their step limit, i.e. |z| < ~1.3 H; St = 0.018 at the midplane): each
   attached grain sits exactly at its carrier plus delta and moves at its carrier's velocity plus w, and w is
-  the physical terminal velocity -Omega^2 t_s z: measured 1.022, 1.022 of it (mean over 0.2-0.7 H and 0.7-1.2 H;
+  the physical terminal velocity -Omega^2 t_s z: measured 1.022, 1.022 of it (mean over 0.2-0.7 H and 0.7-1.2
+  H;
   tolerance 10 %) after Omega t = 1; the grains' displacement relative to their carriers is the integral of
   it: 1.023, 1.018 (tolerance 15 %).
 - Disc (5000 + 5000 particles, R_in = 5 au, accretion radius 4.5 au so that carriers are lost, 1 um, from
@@ -15,15 +16,16 @@
 - 1 cm grains (t_s >> dt) are never attached; a resumed run with attached grains is bitwise the same; a
   negative drag_attach is refused.
 """
+
 import numpy as np
 import pytest
 from test_settling import _evolve, _relaxed_column, _with_dust
 
 from dustsph import attach, setups, units
 from dustsph.dust import add_dust
-from dustsph.simulation import Simulation
 from dustsph.io import read_snapshot, write_snapshot
 from dustsph.particles import DUST, GAS
+from dustsph.simulation import Simulation
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +56,7 @@ def test_carried_grains_move_with_their_carrier_at_the_terminal_velocity(column)
     assert np.array_equal(p.vel[d], p.vel[c] + sim.state.w[d])
     z = p.pos[d, 2]
     ts = sim.c.s_code * sim.c.rho_int / (sim.state.rho_gas_at[d] * sim.state.cs[d])  # Epstein at the grain
-    v_term = -om**2 * ts * z
+    v_term = -(om**2) * ts * z
     # displacement relative to the carrier since injection: both sat on one lattice site
     dz0 = np.array([z_inj[int(i)] for i in p.ids[d]]) - np.array([z_inj[int(i)] for i in p.ids[c]])
     shift = sim.state.delta[d, 2] - dz0
@@ -63,7 +65,9 @@ def test_carried_grains_move_with_their_carrier_at_the_terminal_velocity(column)
         assert m.sum() > 50
         r_w = np.sum(sim.state.w[d, 2][m] * v_term[m]) / np.sum(v_term[m] ** 2)
         r_s = np.sum(shift[m] * v_term[m]) / np.sum((v_term[m] * (sim.time - t0)) ** 2)
-        print(f"|z| {lo}-{hi} H: w / terminal {r_w:.3f}, displacement / integral {r_s:.3f} ({m.sum()} grains)")
+        print(
+            f"|z| {lo}-{hi} H: w / terminal {r_w:.3f}, displacement / integral {r_s:.3f} ({m.sum()} grains)"
+        )
         assert abs(r_w - 1) < 0.10
         assert abs(r_s - 1) < 0.15
 
@@ -103,13 +107,17 @@ def test_carried_1um_grains_stay_in_the_gas_of_a_disc():
     sim = _disc(0.1)
     eps = _eps_within_1H(sim, edges)
     free = _eps_within_1H(_disc(0.0), edges)
-    print("dust-to-gas / 0.01 within 1 H at", edges, "au: carried", np.round(eps, 3), "free", np.round(free, 3))
+    print(
+        "dust-to-gas / 0.01 within 1 H at", edges, "au: carried", np.round(eps, 3), "free", np.round(free, 3)
+    )
     assert np.all(np.abs(eps - 1) < 0.10), eps
     d, c = _carriers(sim)  # every carrier is a live gas particle of the arrays
     assert len(d) > 0.9 * sim.p.count(DUST)
     assert np.all(sim.p.species[c] == GAS)
     assert sim.snap.accreted_count[GAS] > 0  # carriers were lost on the way: their grains went on free
-    assert np.all(np.linalg.norm(sim.state.delta[d], axis=1) <= sim.p.h[d] * 1.01 + 1e-12)  # re-attached beyond h
+    assert np.all(
+        np.linalg.norm(sim.state.delta[d], axis=1) <= sim.p.h[d] * 1.01 + 1e-12
+    )  # re-attached beyond h
 
 
 def test_resume_with_carried_grains_is_bitwise(column, tmp_path):
@@ -175,8 +183,9 @@ def test_attachment_decisions_match_numpy(n_targets):
     w0 = rng.normal(size=(n, 3))
     targets = np.sort(rng.choice(n, n_targets, replace=False)).astype(np.int64)
     dt_limit = rng.uniform(0.1, 10.0, n_targets)
-    want_flag, want_cr, want_w = _decisions_reference(targets, species, trace, dt_limit, 0.5, carriers, delta,
-                                                      h, acc, w0)
+    want_flag, want_cr, want_w = _decisions_reference(
+        targets, species, trace, dt_limit, 0.5, carriers, delta, h, acc, w0
+    )
     flag = np.full(n_targets, -1, np.int8)
     cr, w = carriers.copy(), w0.copy()
     ndrop, nnew = attach.select(targets, species, trace, dt_limit, 0.5, cr, delta, h, acc, w, flag)

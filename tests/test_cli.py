@@ -1,4 +1,5 @@
 """Command line, snapshots and runs: thread-count independence, atomic writes, resume, bad input."""
+
 import os
 import signal
 import subprocess
@@ -20,8 +21,13 @@ def dustsph(*args, threads=None, check=True):
     env = dict(os.environ)
     if threads is not None:
         env["NUMBA_NUM_THREADS"] = str(threads)
-    r = subprocess.run([sys.executable, "-m", "dustsph.cli", *map(str, args)], capture_output=True, text=True,
-                       env=env, cwd=ROOT)
+    r = subprocess.run(
+        [sys.executable, "-m", "dustsph.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=ROOT,
+    )
     if check and r.returncode != 0:
         raise AssertionError(f"dustsph {' '.join(map(str, args))} failed ({r.returncode}):\n{r.stderr}")
     return r
@@ -40,14 +46,32 @@ def _same_snapshots(a, b):
 @pytest.fixture(scope="module")
 def mixture_ic(tmp_path_factory):
     path = tmp_path_factory.mktemp("ic") / "ic.h5"
-    dustsph("setup", "dustybox", "--set", "n_x=6", "--set", "drag_mode=constant-ts", "--set", "drag_ts=0.05",
-            "--set", "zeta=0.5", "--set", "backreaction=true", "--set", "vd0=0.3", "-o", path)
+    dustsph(
+        "setup",
+        "dustybox",
+        "--set",
+        "n_x=6",
+        "--set",
+        "drag_mode=constant-ts",
+        "--set",
+        "drag_ts=0.05",
+        "--set",
+        "zeta=0.5",
+        "--set",
+        "backreaction=true",
+        "--set",
+        "vd0=0.3",
+        "-o",
+        path,
+    )
     return path
 
 
 def test_thread_count_independence(mixture_ic, tmp_path):
     for n in (1, 2):
-        dustsph("run", mixture_ic, "--tmax", 0.2, "--dt-out", 0.1, "-o", tmp_path / f"t{n}", "--quiet", threads=n)
+        dustsph(
+            "run", mixture_ic, "--tmax", 0.2, "--dt-out", 0.1, "-o", tmp_path / f"t{n}", "--quiet", threads=n
+        )
     _same_snapshots(tmp_path / "t1" / "snap_00002.h5", tmp_path / "t2" / "snap_00002.h5")
 
 
@@ -68,11 +92,25 @@ def test_disc_thread_count_independence(tmp_path):
         dic = tmp_path / f"dust_{grain}.h5"
         dustsph("add-dust", relaxed, "--grain-size", grain, "-o", dic)
         for n in (1, 2):
-            dustsph("run", dic, "--duration", "0.02orbits", "--dt-out", "0.02orbits", "-o",
-                    tmp_path / f"d{n}_{grain}", "--quiet", threads=n)
-        _same_snapshots(tmp_path / f"d1_{grain}" / "snap_00001.h5", tmp_path / f"d2_{grain}" / "snap_00001.h5")
+            dustsph(
+                "run",
+                dic,
+                "--duration",
+                "0.02orbits",
+                "--dt-out",
+                "0.02orbits",
+                "-o",
+                tmp_path / f"d{n}_{grain}",
+                "--quiet",
+                threads=n,
+            )
+        _same_snapshots(
+            tmp_path / f"d1_{grain}" / "snap_00001.h5", tmp_path / f"d2_{grain}" / "snap_00001.h5"
+        )
     log = (tmp_path / "d2_1um" / "run.log").read_text()
-    carried = [int(x.split()[0]) for x in log.split("dust carried by gas particles (t_s << dt, drag_attach) ")[1:]]
+    carried = [
+        int(x.split()[0]) for x in log.split("dust carried by gas particles (t_s << dt, drag_attach) ")[1:]
+    ]
     assert carried and carried[-1] > 0
 
 
@@ -89,8 +127,24 @@ def test_killed_run_resumes(mixture_ic, tmp_path):
     """SIGKILL in the middle of a run: every snapshot left is readable and the rerun finishes identically."""
     dustsph("run", mixture_ic, "--tmax", 0.6, "--dt-out", 0.05, "-o", tmp_path / "ref", "--quiet")
     env = dict(os.environ)
-    proc = subprocess.Popen([sys.executable, "-m", "dustsph.cli", "run", str(mixture_ic), "--tmax", "0.6",
-                             "--dt-out", "0.05", "-o", str(tmp_path / "k"), "--quiet"], cwd=ROOT, env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dustsph.cli",
+            "run",
+            str(mixture_ic),
+            "--tmax",
+            "0.6",
+            "--dt-out",
+            "0.05",
+            "-o",
+            str(tmp_path / "k"),
+            "--quiet",
+        ],
+        cwd=ROOT,
+        env=env,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and len(list_snapshots(tmp_path / "k")) < 4:
         time.sleep(0.05)
@@ -124,18 +178,28 @@ def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
         read_snapshot(bad)
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["setup", "box", "--set", "nx=4"], "unknown parameter 'nx'"),
-    (["setup", "box", "--set", "n_x=abc"], "--set n_x='abc': expected an integer >= 4"),
-    (["setup", "box", "--set", "rho=-1"], "--set rho='-1' is not allowed: expected a number > 0"),
-    (["setup", "disc", "--set", "R_in_au=400"], "R_in_au = 400 must be smaller than R_out_au = 300"),
-    (["setup", "disc", "--set", "av_switch=cullen"], "av_switch='cullen' is not allowed: expected one of balsara, "
-                                                     "none"),
-    (["setup", "disc", "--set", "av_beta=-1"], "--set av_beta='-1' is not allowed: expected a number >= 0"),
-    (["run", "IC", "--tmax", "1", "--dt-out", "1", "--set", "kernel=M5"], "kernel='M5' is not allowed: expected "
-                                                                          "one of M4, M6"),
-    (["add-dust", "IC", "--grain-size", "1parsec"], "unknown unit"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["setup", "box", "--set", "nx=4"], "unknown parameter 'nx'"),
+        (["setup", "box", "--set", "n_x=abc"], "--set n_x='abc': expected an integer >= 4"),
+        (["setup", "box", "--set", "rho=-1"], "--set rho='-1' is not allowed: expected a number > 0"),
+        (["setup", "disc", "--set", "R_in_au=400"], "R_in_au = 400 must be smaller than R_out_au = 300"),
+        (
+            ["setup", "disc", "--set", "av_switch=cullen"],
+            "av_switch='cullen' is not allowed: expected one of balsara, none",
+        ),
+        (
+            ["setup", "disc", "--set", "av_beta=-1"],
+            "--set av_beta='-1' is not allowed: expected a number >= 0",
+        ),
+        (
+            ["run", "IC", "--tmax", "1", "--dt-out", "1", "--set", "kernel=M5"],
+            "kernel='M5' is not allowed: expected one of M4, M6",
+        ),
+        (["add-dust", "IC", "--grain-size", "1parsec"], "unknown unit"),
+    ],
+)
 def test_bad_input_is_a_clear_one_line_error(tmp_path, args, needle):
     out = tmp_path / "out.h5"
     out.write_text("keep me")
@@ -233,8 +297,21 @@ def test_bench_disc_reports_the_machine_ceiling():
     bound of 1.2 failed this test once that day)."""
     import json
 
-    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", "1,2", "--repeat", 2,
-                "--json")
+    r = dustsph(
+        "bench",
+        "disc",
+        "--n-gas",
+        300,
+        "--r-in",
+        5,
+        "--years",
+        1,
+        "--threads",
+        "1,2",
+        "--repeat",
+        2,
+        "--json",
+    )
     out = json.loads(r.stdout)
     for case in out["cases"]:  # each case twice, the fastest reported
         assert len(case["wall_s_runs"]) == 2 and case["wall_s"] == min(case["wall_s_runs"])
@@ -259,7 +336,14 @@ def test_bench_disc_json_keys():
 
     r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 2, "--threads", 1, "--json")
     out = json.loads(r.stdout)
-    for key in ("wall_s", "particle_updates", "updates_per_s_per_core", "threads", "peak_rss_mb", "simulated_yr"):
+    for key in (
+        "wall_s",
+        "particle_updates",
+        "updates_per_s_per_core",
+        "threads",
+        "peak_rss_mb",
+        "simulated_yr",
+    ):
         assert key in out, key
     assert out["particle_updates"] >= 600 and out["simulated_yr"] == 2 and out["threads"] == 1
     assert out["cases"][0]["bin_histogram_last_cycle"] and out["cases"][0]["phases_s"]

@@ -1,15 +1,16 @@
 """SPH forces conserve linear and angular momentum to round-off on a random gas-dust cloud, and match an
 O(N^2) reference evaluation; with backreaction the drag conserves momentum too."""
+
 import numpy as np
 import pytest
 
-from dustsph.io import Snapshot
 from dustsph.density import compute_densities
 from dustsph.forces import balsara
 from dustsph.integrate import kick
-from dustsph.simulation import Simulation
+from dustsph.io import Snapshot
 from dustsph.kernel import kernel_dwdh, kernel_f
 from dustsph.particles import Particles
+from dustsph.simulation import Simulation
 
 
 def _cloud(n=600, dust=True, seed=1):
@@ -19,8 +20,16 @@ def _cloud(n=600, dust=True, seed=1):
     species = (rng.random(n) < 0.4).astype(np.int8) if dust else np.zeros(n, np.int8)
     mass = np.where(species == 0, 1.0 / n, 0.2 / n) * rng.uniform(0.8, 1.2, n)
     parts = Particles(pos, vel, mass, np.full(n, 0.3), species, np.arange(n))
-    phys = {"eos": "power-law", "cs0": 0.5, "q": 0.4, "R0": 1.0, "zeta": 0.7, "av_beta": 1.4,
-            "grain_size_cm": 1e12, "grain_density_gcc": 1e-10}
+    phys = {
+        "eos": "power-law",
+        "cs0": 0.5,
+        "q": 0.4,
+        "R0": 1.0,
+        "zeta": 0.7,
+        "av_beta": 1.4,
+        "grain_size_cm": 1e12,
+        "grain_density_gcc": 1e-10,
+    }
     return Snapshot(parts, config={"physics": phys}, grain_size_cm=1e12, grain_density_gcc=1e-10)
 
 
@@ -107,13 +116,16 @@ def test_balsara_switch_on_linear_velocity_fields(field):
     n1 = 14
     g = (np.arange(n1) - (n1 - 1) / 2) / n1
     pos = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
-    A = {"rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 0]],
-         "shear": [[0, 0, 0], [-1.5, 0, 0], [0, 0, 0]],
-         "compression": [[-1, 0, 0], [0, -1, 0], [0, 0, -1]]}[field]
+    A = {
+        "rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 0]],
+        "shear": [[0, 0, 0], [-1.5, 0, 0], [0, 0, 0]],
+        "compression": [[-1, 0, 0], [0, -1, 0], [0, 0, -1]],
+    }[field]
     A = 0.1 * np.array(A, dtype=float)
     n = len(pos)
-    parts = Particles(pos, pos @ A.T, np.full(n, 1.0 / n), np.full(n, 1.5 / n1), np.zeros(n, np.int8),
-                      np.arange(n))
+    parts = Particles(
+        pos, pos @ A.T, np.full(n, 1.0 / n), np.full(n, 1.5 / n1), np.zeros(n, np.int8), np.arange(n)
+    )
     phys = {"cs0": 1e-3, "zeta": 0.1, "av_beta": 2.0, "av_switch": "balsara"}
     sim = Simulation(Snapshot(parts, config={"physics": phys}))
     p = sim.p
@@ -121,8 +133,19 @@ def test_balsara_switch_on_linear_velocity_fields(field):
     assert inner.sum() > 50
     div = np.zeros(n)
     curl = np.zeros(n)
-    compute_densities(p.pos, p.h, p.mass, p.species, sim.c.box, np.arange(n), sim.offs, sim.nbr, sim.c.kk,
-                      vel=p.vel, vgrad=(div, curl))
+    compute_densities(
+        p.pos,
+        p.h,
+        p.mass,
+        p.species,
+        sim.c.box,
+        np.arange(n),
+        sim.offs,
+        sim.nbr,
+        sim.c.kk,
+        vel=p.vel,
+        vgrad=(div, curl),
+    )
     f = balsara(div, curl, sim.state.cs, p.h)
     d_exact = np.trace(A)
     c_exact = np.linalg.norm([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
@@ -161,7 +184,8 @@ def test_switch_finite_for_a_gas_particle_among_dust_only():
         offs, nbr = symmetric(tree, h, np.arange(n))
         div = np.full(n, np.nan)
         curl = np.full(n, np.nan)
-        compute_densities(pos, h, np.ones(n), species, np.zeros(3), np.arange(n), offs, nbr, 0, vel=vel,
-                          vgrad=(div, curl))
+        compute_densities(
+            pos, h, np.ones(n), species, np.zeros(3), np.arange(n), offs, nbr, 0, vel=vel, vgrad=(div, curl)
+        )
         assert div[0] == 0.0 and curl[0] == 0.0
         assert balsara(div[:1], curl[:1], np.ones(1), h[:1])[0] == 0.0

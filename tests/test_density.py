@@ -1,11 +1,12 @@
 """Density and h of a uniform lattice; h-n convergence for random and disc-like sets."""
+
 import numpy as np
 
 from dustsph import setups
 from dustsph.density import compute_densities, solve_h
-from dustsph.simulation import Simulation
 from dustsph.kernel import kernel_w
 from dustsph.neighbours import symmetric
+from dustsph.simulation import Simulation
 
 
 def test_lattice_density_within_half_percent():

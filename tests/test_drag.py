@@ -6,6 +6,7 @@ estimate, and a small velocity difference (1e-3 c_s) so the two lattices stay al
 up to 4 %; measured, see test_large_velocity_difference). "t_s" below is the e-folding time of v_d - v_g:
 t_s without backreaction, t_s / (1 + eps) with it. Resolution 6^3 gas + 6^3 dust particles.
 """
+
 import numpy as np
 import pytest
 
@@ -16,14 +17,28 @@ from dustsph.simulation import Simulation
 TS = 0.1
 
 
-def _box(eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS,
-         attach=0.1):
+def _box(
+    eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS, attach=0.1
+):
     rate = (1 + eps) / ts if br else 1 / ts
     dt = dt_over_ts / rate
-    snap = setups.make("dustybox", ["n_x=6", f"vd0={vd0}", f"dt_fixed={dt}", f"drag_scheme={scheme}",
-                                    "drag_mode=constant-ts", f"drag_ts={ts}", f"backreaction={br}",
-                                    f"dust_to_gas={eps}", f"drag_kernel={kernel}", f"drag_normalise={normalise}",
-                                    f"dust_offset={offset}", f"drag_attach={attach}"])
+    snap = setups.make(
+        "dustybox",
+        [
+            "n_x=6",
+            f"vd0={vd0}",
+            f"dt_fixed={dt}",
+            f"drag_scheme={scheme}",
+            "drag_mode=constant-ts",
+            f"drag_ts={ts}",
+            f"backreaction={br}",
+            f"dust_to_gas={eps}",
+            f"drag_kernel={kernel}",
+            f"drag_normalise={normalise}",
+            f"dust_offset={offset}",
+            f"drag_attach={attach}",
+        ],
+    )
     return Simulation(snap), rate, dt
 
 
@@ -43,8 +58,14 @@ def _evolve(sim, rate, dt, t_end_over_ts=5.0):
         d = ~g
         dv = p.vel[d, 0].mean() - p.vel[g, 0].mean()
         mom = (p.mass[:, None] * p.vel).sum(axis=0)
-        rec.append((sim.time, dv, np.abs(mom - mom0).max() / (p.mass.sum() * abs(dv0)),
-                    np.abs(p.vel[g][np.argsort(p.ids[g])] - vg0).max()))
+        rec.append(
+            (
+                sim.time,
+                dv,
+                np.abs(mom - mom0).max() / (p.mass.sum() * abs(dv0)),
+                np.abs(p.vel[g][np.argsort(p.ids[g])] - vg0).max(),
+            )
+        )
     return np.array(rec), dv0
 
 
@@ -89,17 +110,23 @@ def test_dustybox_implicit_first_order_and_stable(br):
 def test_dustybox_carried_grains_take_the_gas_velocity():
     """t_s = dt / 20 without backreaction: from its first closing kick on each grain moves with its carrier
     (the nearest gas particle; dustsph.attach) plus t_s (a_d - a_gas): dv within 1e-7 dv0 (measured 8e-9, the
-    lattice's round-off pressure forces), where the implicit kick alone leaves dv0 / 21 after the first step."""
+    lattice's round-off pressure forces), where the implicit kick alone leaves dv0 / 21 after the first
+    step."""
     sim, rate, dt = _box(1.0, False, "implicit", 20.0, ts=1e-3)
     rec, dv0 = _evolve(sim, rate, dt, 200.0)
     assert sim.stats["attached"] == sim.p.count(1)
-    assert np.all(np.abs(rec[:, 1]) < 1e-7 * abs(dv0)), np.abs(rec[:, 1]).max() / abs(dv0)  # implicit: dv0 / 21
+    assert np.all(np.abs(rec[:, 1]) < 1e-7 * abs(dv0)), np.abs(rec[:, 1]).max() / abs(
+        dv0
+    )  # implicit: dv0 / 21
 
 
-@pytest.mark.parametrize("kernel,offset,expected", [("double-hump", 0.5, 1.008), ("double-hump", 0.0, 0.971),
-                                                    ("W", 0.5, 0.995), ("W", 0.0, 0.63)])
+@pytest.mark.parametrize(
+    "kernel,offset,expected",
+    [("double-hump", 0.5, 1.008), ("double-hump", 0.0, 0.971), ("W", 0.5, 0.995), ("W", 0.0, 0.63)],
+)
 def test_unnormalised_drag_rates(kernel, offset, expected):
-    """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): W loses a third
+    """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): W loses a
+    third
     of the drag when dust sits on top of gas (BF05's injection), the double hump 3 %."""
     sim, rate, dt = _box(1.0, False, "explicit", 0.02, kernel, normalise=False, offset=offset)
     rec, dv0 = _evolve(sim, rate, dt, 1.0)
@@ -136,14 +163,21 @@ def test_stopping_time_continuous_across_epstein_stokes():
 
 
 def _stratified_pairs(seed=0, n_gas=3000, n_dust=60, H=0.05, h=0.03):
-    """Gas in a slab at R = 1 around the midplane with the Gaussian density of a disc of scale height H, grains
+    """Gas in a slab at R = 1 around the midplane with the Gaussian density of a disc of scale height H,
+    grains
     at 0.5-1.5 H; a CSR list of each grain's gas partners within 2h with stiff, positive pair coefficients
     (kernel-shaped: the test is about the target velocity the drag relaxes to, not the rate)."""
     rng = np.random.default_rng(seed)
-    gas = np.column_stack([1.0 + rng.uniform(-0.1, 0.1, n_gas), rng.uniform(-0.1, 0.1, n_gas),
-                           rng.normal(0.0, H, n_gas)])
-    dust = np.column_stack([1.0 + rng.uniform(-0.02, 0.02, n_dust), rng.uniform(-0.02, 0.02, n_dust),
-                            rng.uniform(0.5, 1.5, n_dust) * H * rng.choice([-1.0, 1.0], n_dust)])
+    gas = np.column_stack(
+        [1.0 + rng.uniform(-0.1, 0.1, n_gas), rng.uniform(-0.1, 0.1, n_gas), rng.normal(0.0, H, n_gas)]
+    )
+    dust = np.column_stack(
+        [
+            1.0 + rng.uniform(-0.02, 0.02, n_dust),
+            rng.uniform(-0.02, 0.02, n_dust),
+            rng.uniform(0.5, 1.5, n_dust) * H * rng.choice([-1.0, 1.0], n_dust),
+        ]
+    )
     pos = np.vstack([gas, dust])
     offs, nbr, coef = [0] * (n_gas + 1), [], []
     for i in range(n_gas, n_gas + n_dust):
@@ -153,13 +187,21 @@ def _stratified_pairs(seed=0, n_gas=3000, n_dust=60, H=0.05, h=0.03):
         nbr.extend(js.tolist())
         coef.extend((1e6 * q**2 * np.clip(2 - q, 0, None) ** 3).tolist())
         offs.append(len(nbr))
-    return (pos, np.arange(n_gas, n_gas + n_dust, dtype=np.int64), np.array(offs, np.int64),
-            np.array(nbr, np.int64), np.array(coef))
+    return (
+        pos,
+        np.arange(n_gas, n_gas + n_dust, dtype=np.int64),
+        np.array(offs, np.int64),
+        np.array(nbr, np.int64),
+        np.array(coef),
+    )
 
 
-@pytest.mark.xfail(strict=True, reason="limit of the pair drag (docs/physics.md, Drag), why such grains are carried "
-                   "by a gas particle instead (drag_attach, tests/test_attach.py): the pair sum gives a stiffly "
-                   "coupled grain 66-91 % of the gas's hold here (h = 0.6 H), -19 to 83 % in the 25 000-particle disc")
+@pytest.mark.xfail(
+    strict=True,
+    reason="limit of the pair drag (docs/physics.md, Drag), why such grains are carried "
+    "by a gas particle instead (drag_attach, tests/test_attach.py): the pair sum gives a stiffly "
+    "coupled grain 66-91 % of the gas's hold here (h = 0.6 H), -19 to 83 % in the 25 000-particle disc",
+)
 def test_implicit_drag_keeps_grains_with_gas_held_against_vertical_gravity():
     """Where the star's gravity acts in the drift (the disc), the gas particles' hydro accelerations hold them
     against its vertical part, a = (0, 0, M z / r^3) at each particle. A stiffly coupled grain's opening half
@@ -176,8 +218,22 @@ def test_implicit_drag_keeps_grains_with_gas_held_against_vertical_gravity():
     vel = np.zeros((n, 3))
     tau = np.full(len(dust), 0.05)
     vout = np.zeros((n, 3))
-    implicit_dust(dust, dust, offs, nbr, pos, np.zeros(3), coef, vel, vel, np.zeros(len(dust)), acc, tau,
-                  np.ones(len(dust), np.int64), vout)
+    implicit_dust(
+        dust,
+        dust,
+        offs,
+        nbr,
+        pos,
+        np.zeros(3),
+        coef,
+        vel,
+        vel,
+        np.zeros(len(dust)),
+        acc,
+        tau,
+        np.ones(len(dust), np.int64),
+        vout,
+    )
     ratio = vout[dust, 2] / (tau * hold[dust])
     print(f"grain's kick / the gas's hold at the grain: {ratio.min():.3f}-{ratio.max():.3f}")
     assert np.allclose(ratio, 1.0, atol=0.02)

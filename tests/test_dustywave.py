@@ -5,12 +5,13 @@
 implicit drag with backreaction. Measured L1 errors / amplitude at 64 per wavelength (gas, dust):
 K = 0.01: 0.05 %, 0.02 %; K = 1: 0.18 %, 0.03 %; K = 10: 1.2 %, 1.5 %; K = 100: 14 % (falls with resolution).
 """
+
 import numpy as np
 import pytest
+from exact import dustywave
 
 from dustsph import setups
 from dustsph.simulation import Simulation
-from exact import dustywave
 
 A = 1e-4
 

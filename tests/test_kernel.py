@@ -1,4 +1,5 @@
 """M4 kernel: normalisation, gradient, h-derivative; drag kernels' normalisation (PHYSICS.md section 3)."""
+
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -8,7 +9,9 @@ from dustsph.kernel import drag_kernel, kernel_dwdh, kernel_f, kernel_w
 
 @pytest.mark.parametrize("h", [0.3, 1.0, 2.5])
 def test_kernel_integrates_to_one(h):
-    val, _ = quad(lambda r: 4 * np.pi * r * r * kernel_w(r, h), 0, 2 * h, points=[h], epsabs=1e-13, epsrel=1e-13)
+    val, _ = quad(
+        lambda r: 4 * np.pi * r * r * kernel_w(r, h), 0, 2 * h, points=[h], epsabs=1e-13, epsrel=1e-13
+    )
     assert abs(val - 1) < 1e-6
 
 

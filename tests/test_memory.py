@@ -3,6 +3,7 @@ passed since the last time (dustsph.memory, Simulation.new_tree): without it a l
 block-step run's RSS grew with its substeps (glibc keeps the freed, fragmented space of the arrays allocated
 per substep; measured 576 MB instead of 273 MB for 25 000 + 25 000 particles at R_in = 0.5 au over 1000 yr,
 benchmarks/README.md)."""
+
 import numpy as np
 import pytest
 

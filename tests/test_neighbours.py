@@ -1,4 +1,5 @@
 """Tree neighbour search against scipy's cKDTree (brute force), open and periodic, uniform and disc-like h."""
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -7,7 +8,7 @@ from dustsph.neighbours import Tree, gather, symmetric
 
 
 def _csr_sets(offs, nbr):
-    return [set(nbr[offs[i]:offs[i + 1]].tolist()) for i in range(len(offs) - 1)]
+    return [set(nbr[offs[i] : offs[i + 1]].tolist()) for i in range(len(offs) - 1)]
 
 
 def _disc_points(n, rng):
@@ -90,7 +91,7 @@ def test_grouped_queries_equal_per_particle_walks(periodic, kind):
         for targets in (np.arange(n), np.sort(rng.choice(n, 300, replace=False))[::-1].copy()):
             for mode in (0.0, 2.0):
                 o1, n1 = grouped(tree, h, targets, 2 * h[targets], mode)
-                o2, n2 = (symmetric(tree, h, targets) if mode else gather(tree, h, targets, 2 * h[targets]))
+                o2, n2 = symmetric(tree, h, targets) if mode else gather(tree, h, targets, 2 * h[targets])
                 assert np.array_equal(o1, o2) and np.array_equal(n1, n2)
         pos += rng.normal(0, 0.02, pos.shape)  # move in place, keep the topology
         if periodic:
@@ -163,7 +164,7 @@ def test_tree_remove_in_place_keeps_indices():
         i = live[t]
         cand = live[ref.query_ball_point(pos[i], 2 * max(hl.max(), h[i]))]
         want = {int(j) for j in cand if np.linalg.norm(pos[j] - pos[i]) < 2 * max(h[i], h[j])}
-        assert set(nbr[offs[t]:offs[t + 1]].tolist()) == want
+        assert set(nbr[offs[t] : offs[t + 1]].tolist()) == want
 
 
 def test_neighbours_and_h_for_an_active_subset():
@@ -258,7 +259,7 @@ def test_leaf_groups_and_unsorting_against_numpy(n_targets):
     leaf = tree.leaf_of[st]
     assert gstart[0] == 0 and gstart[-1] == n_targets and np.all(np.diff(gstart) > 0)
     for g in range(len(gstart) - 1):  # one leaf per group, a new leaf at every group start
-        assert np.all(leaf[gstart[g]:gstart[g + 1]] == leaf[gstart[g]])
+        assert np.all(leaf[gstart[g] : gstart[g + 1]] == leaf[gstart[g]])
         assert g == 0 or leaf[gstart[g]] != leaf[gstart[g] - 1]
     counts = rng.integers(0, 9, n_targets)  # lists of the sorted targets
     offs_s = np.concatenate(([0], np.cumsum(counts)))
@@ -266,7 +267,7 @@ def test_leaf_groups_and_unsorting_against_numpy(n_targets):
     offs, nbr = unsort_lists(order, offs_s, nbr_s)
     inv = np.argsort(order)
     for t in range(n_targets):
-        assert np.array_equal(nbr[offs[t]:offs[t + 1]], nbr_s[offs_s[inv[t]]:offs_s[inv[t] + 1]])
+        assert np.array_equal(nbr[offs[t] : offs[t + 1]], nbr_s[offs_s[inv[t]] : offs_s[inv[t] + 1]])
 
 
 def test_refit_gives_the_exact_node_boxes_and_h():
@@ -283,14 +284,14 @@ def test_refit_gives_the_exact_node_boxes_and_h():
     for x, e in zip(tree.frontier, tree.span):
         seen[x] += 1
         if tree.left[x] >= 0:
-            seen[tree.left[x]:e] += 1
+            seen[tree.left[x] : e] += 1
     seen[tree.top] += 1
     assert np.all(seen == 1)
 
     def check(hh):
         p, _, idx, start, end, left, right, lo, hi, hmax = tree.arrays()
         for node in range(len(start)):
-            sel = idx[start[node]:end[node]]
+            sel = idx[start[node] : end[node]]
             if len(sel):
                 assert np.array_equal(lo[node], p[sel].min(axis=0))
                 assert np.array_equal(hi[node], p[sel].max(axis=0))
@@ -317,14 +318,19 @@ def test_built_boxes_are_tight_with_coincident_particles():
     split axis it splits by count and fits both boxes directly. Either way every node's box is the exact
     bounds of its particles, and the lists still match brute force."""
     rng = np.random.default_rng(4)
-    pos = np.concatenate([rng.normal(size=(700, 3)), np.tile([[0.3, -0.2, 0.1]], (300, 1)),
-                          np.column_stack([np.full(100, 0.5), rng.normal(size=(100, 2))])])
+    pos = np.concatenate(
+        [
+            rng.normal(size=(700, 3)),
+            np.tile([[0.3, -0.2, 0.1]], (300, 1)),
+            np.column_stack([np.full(100, 0.5), rng.normal(size=(100, 2))]),
+        ]
+    )
     h = np.full(len(pos), 0.2)
     tree = Tree(pos, h, np.zeros(3))
     p, _, idx, start, end, left, right, lo, hi, hmax = tree.arrays()
     assert np.array_equal(np.sort(idx), np.arange(len(pos)))
     for node in range(len(start)):
-        sel = idx[start[node]:end[node]]
+        sel = idx[start[node] : end[node]]
         assert len(sel)
         assert np.array_equal(lo[node], p[sel].min(axis=0)) and np.array_equal(hi[node], p[sel].max(axis=0))
         if left[node] >= 0:

@@ -2,6 +2,7 @@
 pair forces are equal and opposite (m_i c_ij = m_j c_ji, the same signal term), the drag coefficient
 c_ij / m_j and the drag weight are symmetric; on random pairs of each species combination, both kernels, with
 and without grad-h terms. Tolerance: round-off (1e-14 relative)."""
+
 import numpy as np
 import pytest
 
@@ -20,9 +21,15 @@ def _pair(rng, si, sj):
     pos = np.stack([np.zeros(3), -u / np.linalg.norm(u) * rng.uniform(0.05, 1.9) * h.min()])
     vel = rng.normal(size=(2, 3))
     arrays = {
-        "vel": vel, "mass": rng.uniform(0.5, 2.0, 2), "h": h, "species": np.array([si, sj], np.int8),
-        "rho_own": rng.uniform(0.5, 2.0, 2), "pres": np.where(np.array([si, sj]) == GAS, rng.uniform(0.1, 1, 2), 0.0),
-        "cs": rng.uniform(0.5, 1.5, 2), "theta": rng.uniform(0.9, 1.0, 2), "omega": rng.uniform(0.8, 1.2, 2),
+        "vel": vel,
+        "mass": rng.uniform(0.5, 2.0, 2),
+        "h": h,
+        "species": np.array([si, sj], np.int8),
+        "rho_own": rng.uniform(0.5, 2.0, 2),
+        "pres": np.where(np.array([si, sj]) == GAS, rng.uniform(0.1, 1, 2), 0.0),
+        "cs": rng.uniform(0.5, 1.5, 2),
+        "theta": rng.uniform(0.9, 1.0, 2),
+        "omega": rng.uniform(0.8, 1.2, 2),
         "fsw": rng.uniform(0.0, 1.0, 2),
     }
     d = pos[0] - pos[1]
@@ -30,8 +37,30 @@ def _pair(rng, si, sj):
 
 
 def _hydro(i, j, d, r2, a, kk, gradh):
-    return hydro_pair(i, j, d[0], d[1], d[2], r2, a["vel"], a["mass"], a["h"], a["species"], a["rho_own"],
-                      a["pres"], a["cs"], a["theta"], 0.7, 0.1, 1.5, True, gradh, a["omega"], kk, a["fsw"])
+    return hydro_pair(
+        i,
+        j,
+        d[0],
+        d[1],
+        d[2],
+        r2,
+        a["vel"],
+        a["mass"],
+        a["h"],
+        a["species"],
+        a["rho_own"],
+        a["pres"],
+        a["cs"],
+        a["theta"],
+        0.7,
+        0.1,
+        1.5,
+        True,
+        gradh,
+        a["omega"],
+        kk,
+        a["fsw"],
+    )
 
 
 @pytest.mark.parametrize("kernel", ["M4", "M6"])
@@ -67,11 +96,27 @@ def test_drag_pair_coefficients_are_symmetric(kernel, kind, mode):
         r = np.sqrt(r2)
         # s, rho_int, lam_rho chosen so that the physical mode visits Epstein and the Stokes regimes
         s, rho_int, lam_rho = rng.choice([1e-3, 1.0, 30.0]), 1.0, 0.5
-        args = (a["vel"], a["mass"], a["h"], a["species"], a["rho_own"], a["cs"], mode, s, rho_int, lam_rho, 1.3,
-                0.4, kind, kk)
+        args = (
+            a["vel"],
+            a["mass"],
+            a["h"],
+            a["species"],
+            a["rho_own"],
+            a["cs"],
+            mode,
+            s,
+            rho_int,
+            lam_rho,
+            1.3,
+            0.4,
+            kind,
+            kk,
+        )
         cij, rij = drag_pair(0, 1, r, r2, *args)
         cji, rji = drag_pair(1, 0, r, r2, *args)
         assert cij > 0 and rij == rji and (rij >= 0) == (mode == 0)
         assert cij / a["mass"][1] == pytest.approx(cji / a["mass"][0], rel=RTOL, abs=0)
         hi, hj = a["h"]
-        assert drag_pair_weight(1.0, r, r2, hi, hj, kind, kk) == drag_pair_weight(1.0, r, r2, hj, hi, kind, kk)
+        assert drag_pair_weight(1.0, r, r2, hi, hj, kind, kk) == drag_pair_weight(
+            1.0, r, r2, hj, hi, kind, kk
+        )

@@ -1,6 +1,7 @@
 """The parameter tables (dustsph.params): checked construction, the --set parser, the JSON schema of the
 workflow blocks and the docs rows all come from the same fields; every error names the key and what it
 allows."""
+
 import dataclasses
 
 import jsonschema
@@ -19,20 +20,28 @@ def test_defaults_and_round_trip():
     d = ph.to_dict()
     assert d["box"] == [0.0, 0.0, 0.0]
     assert Physics.from_dict(d) == ph
-    assert Physics.from_dict({"hfact": 1}).hfact == 1.0 and isinstance(Physics.from_dict({"hfact": 1}).hfact, float)
+    assert Physics.from_dict({"hfact": 1}).hfact == 1.0 and isinstance(
+        Physics.from_dict({"hfact": 1}).hfact, float
+    )
 
 
-@pytest.mark.parametrize("values,message", [
-    ({"kernel": "M5"}, "kernel = 'M5' is not allowed: expected one of M4, M6"),
-    ({"hfact": -1}, "hfact = -1 is not allowed: expected a number > 0"),
-    ({"hfact": float("nan")}, "hfact = nan is not allowed"),
-    ({"gradh": 1}, "gradh = 1 is not allowed: expected true or false"),
-    ({"drag_substeps": 2.5}, "drag_substeps = 2.5 is not allowed: expected an integer >= 0"),
-    ({"box": [1.0, 2.0]}, "box = [1.0, 2.0] is not allowed: expected three numbers >= 0"),
-    ({"box": [1.0, -2.0, 0.0]}, "box = [1.0, -2.0, 0.0] is not allowed"),
-    ({"hfactor": 1.2}, "unknown parameter hfactor; allowed: eos, cs0"),
-    ({"h_over_cs_ts_warn": 1.5}, "h_over_cs_ts_warn = 1.5 is not allowed: expected a number >= 0 and <= 1"),
-])
+@pytest.mark.parametrize(
+    "values,message",
+    [
+        ({"kernel": "M5"}, "kernel = 'M5' is not allowed: expected one of M4, M6"),
+        ({"hfact": -1}, "hfact = -1 is not allowed: expected a number > 0"),
+        ({"hfact": float("nan")}, "hfact = nan is not allowed"),
+        ({"gradh": 1}, "gradh = 1 is not allowed: expected true or false"),
+        ({"drag_substeps": 2.5}, "drag_substeps = 2.5 is not allowed: expected an integer >= 0"),
+        ({"box": [1.0, 2.0]}, "box = [1.0, 2.0] is not allowed: expected three numbers >= 0"),
+        ({"box": [1.0, -2.0, 0.0]}, "box = [1.0, -2.0, 0.0] is not allowed"),
+        ({"hfactor": 1.2}, "unknown parameter hfactor; allowed: eos, cs0"),
+        (
+            {"h_over_cs_ts_warn": 1.5},
+            "h_over_cs_ts_warn = 1.5 is not allowed: expected a number >= 0 and <= 1",
+        ),
+    ],
+)
 def test_errors_name_the_key_and_what_is_allowed(values, message):
     with pytest.raises(ValueError) as e:
         Physics.from_dict(values)
@@ -47,8 +56,13 @@ def test_set_parser_converts_and_checks():
     assert parse_setting(Physics, "box", "[1, 2, 3]") == (1.0, 2.0, 3.0)
     assert parse_setting(Physics, "drag_substeps", "5") == 5
     assert parse_setting(GridSpec, "r_min_au", "none") is None
-    for key, text in (("hfact", "big"), ("hfact", "-1"), ("kernel", "M5"), ("drag_substeps", "1.5"),
-                      ("box", "1,2")):
+    for key, text in (
+        ("hfact", "big"),
+        ("hfact", "-1"),
+        ("kernel", "M5"),
+        ("drag_substeps", "1.5"),
+        ("box", "1,2"),
+    ):
         with pytest.raises(ValueError, match=f"--set {key}="):
             parse_setting(Physics, key, text)
     phys, target = {}, {}

@@ -56,6 +56,7 @@ Why tracer dust and a long relaxation for 1 cm (numerical limits found here, not
 Run times (1 thread, numba cache warm; a cold cache adds ~40 s of compilation): the three quick tests 9 s
 together (relaxation 2 s, 100 um 1 s, tracers 2 s, the xfail 3 s); 1 cm (slow) 70 s.
 """
+
 from itertools import pairwise
 
 import numpy as np
@@ -64,8 +65,8 @@ from exact import settling_grain, settling_grain_stiff
 
 from dustsph import setups
 from dustsph.dust import add_dust
-from dustsph.simulation import Simulation
 from dustsph.particles import DUST, GAS
+from dustsph.simulation import Simulation
 
 N_Z = 30
 EDGES = np.array([0.1, 0.5, 0.9, 1.2, 1.6, 2.0])  # |z| bins [H]
@@ -132,7 +133,7 @@ class Grains:
         d = p.species == DUST
         assert np.array_equal(np.sort(p.ids[d]), self.ids)
         ts = sim.c.s_code * sim.c.rho_int / (sim.state.rho_gas_at[d] * sim.state.cs[d])
-        (ze, ve), = settling_grain(self.z0, [t_after / self.om], self.ts0, self.H, self.om)
+        ((ze, ve),) = settling_grain(self.z0, [t_after / self.om], self.ts0, self.H, self.om)
         return self._by_id(p.pos[d, 2]), self._by_id(p.vel[d, 2]), self._by_id(ts), ze, ve
 
 
@@ -141,18 +142,26 @@ def _bins(H, z, *ratios, min_count=1):
     za = np.abs(z) / H
     out = []
     for r in ratios:
-        out.append(np.array([np.mean(r[s]) if (s := (za >= a) & (za < b)).sum() >= min_count else np.nan
-                             for a, b in pairwise(EDGES)]))
+        out.append(
+            np.array(
+                [
+                    np.mean(r[s]) if (s := (za >= a) & (za < b)).sum() >= min_count else np.nan
+                    for a, b in pairwise(EDGES)
+                ]
+            )
+        )
     return out
 
 
 def _check_settling(H, om, z, vz, ts, ve, label, min_count=1):
     """v_z against the exact solution in every populated bin; against v_term where the exact solution is at
     v_term within 5 % (there the transient has died and the finite-St corrections are small)."""
-    v_term = -om**2 * ts * z
+    v_term = -(om**2) * ts * z
     to_exact, to_term, exact_term = _bins(H, z, vz / ve, vz / v_term, ve / v_term, min_count=min_count)
-    print(f"{label}: v_z/v_exact {np.round(to_exact, 3)}  v_z/v_term {np.round(to_term, 3)}  "
-          f"v_exact/v_term {np.round(exact_term, 3)}")
+    print(
+        f"{label}: v_z/v_exact {np.round(to_exact, 3)}  v_z/v_term {np.round(to_term, 3)}  "
+        f"v_exact/v_term {np.round(exact_term, 3)}"
+    )
     ok = ~np.isnan(to_exact)
     assert np.all(np.abs(to_exact[ok] - 1) < TOL), (label, to_exact)
     terminal = ok & (np.abs(exact_term - 1) < 0.05)
@@ -186,9 +195,12 @@ def test_100um_tracers_follow_exact_solution(column8):
         assert np.max(np.abs(z - ze)) < 0.05 * H
 
 
-@pytest.mark.xfail(strict=True, reason="h from the number density of gas and dust together (BF05 eq. 9): "
-                   "when the 1 cm grains of a one-dust-per-gas column cross the midplane together, h "
-                   "collapses and the gas density (a gas-only sum) is overestimated ~300-fold, trapping them")
+@pytest.mark.xfail(
+    strict=True,
+    reason="h from the number density of gas and dust together (BF05 eq. 9): "
+    "when the 1 cm grains of a one-dust-per-gas column cross the midplane together, h "
+    "collapses and the gas density (a gas-only sum) is overestimated ~300-fold, trapping them",
+)
 def test_1cm_one_dust_per_gas_midplane_gas_density(column8):
     gas, cfg = column8
     om, H = cfg["omega"], cfg["H"]
@@ -216,8 +228,10 @@ def test_1cm_damped_oscillation():
     p = sim.p
     mid = (p.species == GAS) & (np.abs(p.pos[:, 2]) < 0.3 * H)
     rho = sim.state.rho_gas_at[mid] / (cfg["rho0"] * np.exp(-0.5 * (p.pos[mid, 2] / H) ** 2))
-    print(f"gas density / Gaussian within 0.3 H of the midplane at the crossing: "
-          f"{rho.min():.3f}-{rho.max():.3f}")
+    print(
+        f"gas density / Gaussian within 0.3 H of the midplane at the crossing: "
+        f"{rho.min():.3f}-{rho.max():.3f}"
+    )
     assert np.all(np.abs(rho - 1) < 0.1), rho.max()
     rms, rms_exact = [], []
     for k in (1, 2, 3, 4):  # turning points
@@ -225,10 +239,12 @@ def test_1cm_damped_oscillation():
         dev = np.max(np.abs(z - ze))
         rms.append(z.std())
         rms_exact.append(ze.std())
-        print(f"Omega t = {k} pi: median z(z0 > 0.5 H) = {np.median(z[up]) / H:+.3f} H "
-              f"(exact {np.median(ze[up]) / H:+.3f}), rms z = {z.std() / H:.3f} H "
-              f"(exact {ze.std() / H:.3f}), "
-              f"max |z - z_exact| = {dev / H:.3f} H")
+        print(
+            f"Omega t = {k} pi: median z(z0 > 0.5 H) = {np.median(z[up]) / H:+.3f} H "
+            f"(exact {np.median(ze[up]) / H:+.3f}), rms z = {z.std() / H:.3f} H "
+            f"(exact {ze.std() / H:.3f}), "
+            f"max |z - z_exact| = {dev / H:.3f} H"
+        )
         assert dev < 0.1 * H  # each grain follows its damped oscillation
         if k == 1:  # half an oscillation: the high grains are now below the midplane
             assert np.median(z[up]) < -0.5 * H
@@ -246,7 +262,7 @@ def test_stiff_settling_reference_matches_rk4(ts0):
     H, om = 0.05, 1.0
     z0 = np.linspace(0.1, 2.0, 20) * H
     for t in (0.5, 3.0):
-        (ze, ve), = settling_grain(z0, [t], ts0, H, om)
+        ((ze, ve),) = settling_grain(z0, [t], ts0, H, om)
         zs, vs = settling_grain_stiff(z0, 0.0, t, ts0, H, om, n_steps=int(np.ceil(t / 1e-3)))
         assert np.max(np.abs(zs - ze)) < 1e-3 * H
         assert np.max(np.abs(vs - ve)) < 1e-3 * np.max(np.abs(ve))

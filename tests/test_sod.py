@@ -1,24 +1,29 @@
 """Isothermal shock tube in a 3D periodic tube against the exact Riemann solution (tests/exact.py).
 
 Resolution: 100 particles along the left half (dx = 0.01), 8 x 8 across; rho_L = 1, rho_R = 0.25, c_s = 1;
-zeta = 1, beta = 2. Measured: L1(rho) = 2.3 % of rho_L at t = 0.2 over |x| < 0.5 (limit 5 %) with the global step
+zeta = 1, beta = 2. Measured: L1(rho) = 2.3 % of rho_L at t = 0.2 over |x| < 0.5 (limit 5 %) with the global
+step
 and with block steps, 2.0 % with block steps and the grad-h pressure force. The step limits across this tube
-differ by less than 2x, and block cycles are anchored at the smallest step, so here all particles share one bin
-and block steps reproduce the global step (560 000 updates each); several bins are exercised by the disc tests.
+differ by less than 2x, and block cycles are anchored at the smallest step, so here all particles share one
+bin
+and block steps reproduce the global step (560 000 updates each); several bins are exercised by the disc
+tests.
 """
+
 import numpy as np
 import pytest
+from exact import isothermal_riemann
 
 from dustsph import setups
 from dustsph.simulation import Simulation
-from exact import isothermal_riemann
 
 
 @pytest.mark.parametrize("stepping,gradh", [("global", False), ("block", False), ("block", True)])
 def test_isothermal_shock_tube(stepping, gradh):
     rho_r = 0.25
-    snap = setups.make("sod", ["n_x=100", "n_yz=8", f"time_stepping={stepping}", f"gradh={gradh}",
-                               f"rho_R={rho_r}"])
+    snap = setups.make(
+        "sod", ["n_x=100", "n_yz=8", f"time_stepping={stepping}", f"gradh={gradh}", f"rho_R={rho_r}"]
+    )
     sim = Simulation(snap)
     bins = set()
     while sim.time < 0.2 - 1e-12:
@@ -30,6 +35,9 @@ def test_isothermal_shock_tube(stepping, gradh):
     rho_ex, u_ex = isothermal_riemann(x[sel], sim.time, 1.0, rho_r)
     l1 = np.mean(np.abs(sim.p.rho[sel] - rho_ex)) / 1.0
     l1u = np.mean(np.abs(sim.p.vel[sel, 0] - u_ex))
-    print(f"{stepping} (grad-h {gradh}): L1(rho) = {l1:.4f}, L1(u) = {l1u:.4f}, bins used {sorted(bins)}, updates {sim.updates}")
+    print(
+        f"{stepping} (grad-h {gradh}): L1(rho) = {l1:.4f}, L1(u) = {l1u:.4f}, bins used {sorted(bins)}, "
+        f"updates {sim.updates}"
+    )
     assert l1 < 0.05, l1
     assert l1u < 0.08, l1u

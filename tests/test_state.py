@@ -1,6 +1,7 @@
 """The per-particle state: every array is listed (no attribute outside the list can be set), take() keeps all
 of them aligned with the particles through a re-sort and a compaction, and carrier rows follow their
 particles (-1 where the carrier is gone)."""
+
 import numpy as np
 import pytest
 
@@ -26,7 +27,10 @@ def test_every_array_of_a_run_is_a_state_field():
     unset = [f for f in FIELDS if getattr(sim.state, f) is None]
     assert not unset, unset  # a field nobody writes would be dead weight
     for name, value in vars(sim).items():
-        if name in ("_rows_cache", "species_seen"):  # np.arange(n) and an identity key, not per-particle state
+        if name in (
+            "_rows_cache",
+            "species_seen",
+        ):  # np.arange(n) and an identity key, not per-particle state
             continue
         if isinstance(value, np.ndarray) and value.ndim and len(value) == n:
             pytest.fail(f"Simulation.{name} is a per-particle array outside the state")

@@ -1,14 +1,16 @@
-"""Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas written
+"""Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas
+written
 out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac trace),
 the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that is NaN
 (or not positive) stops the run naming the particle."""
+
 import numpy as np
 import pytest
 
 from dustsph import setups
 from dustsph.dust import add_dust
-from dustsph.simulation import Simulation, SimulationError
 from dustsph.particles import GAS
+from dustsph.simulation import Simulation, SimulationError
 
 
 def _reference(sim):
@@ -30,11 +32,14 @@ def _reference(sim):
     return dt
 
 
-@pytest.mark.parametrize("physics", [
-    {},
-    {"drag_scheme": "explicit", "dt_orbit": 0.25, "dt_max": 5.0},
-    {"drag_scheme": "explicit", "backreaction": True, "dt_orbit": 0.1, "drag_attach": 0.0},
-])
+@pytest.mark.parametrize(
+    "physics",
+    [
+        {},
+        {"drag_scheme": "explicit", "dt_orbit": 0.25, "dt_max": 5.0},
+        {"drag_scheme": "explicit", "backreaction": True, "dt_orbit": 0.1, "drag_attach": 0.0},
+    ],
+)
 def test_step_limits_match_the_formulas(physics):
     gas = setups.make("disc", ["N_gas=600", "R_in_au=5", "seed=3"])
     sim = Simulation(add_dust(gas, "1mm", dust_fraction=0.01), {"time_stepping": "block", **physics})
@@ -73,7 +78,7 @@ def test_wake_bins_against_brute_force(n_active):
     nbr = rng.integers(0, n, offs[-1]).astype(np.int32)
     need = np.full(n, -1)
     for t, i in enumerate(active):
-        np.maximum.at(need, nbr[offs[t]:offs[t + 1]], bins[i] - 1)
+        np.maximum.at(need, nbr[offs[t] : offs[t + 1]], bins[i] - 1)
     rows, got = wake_bins(active, offs, nbr, bins, n)
     ref = np.nonzero(need > bins)[0]
     assert len(ref) > 10
@@ -109,8 +114,13 @@ def test_bins_grow_by_one_align_and_refuse_tiny_steps():
 def test_finite_check_names_array_and_particle(n_x, name):
     sim = Simulation(setups.make("box", [f"n_x={n_x}"]), {})
     p = sim.p
-    arr = {"position": p.pos, "velocity": p.vel, "smoothing_length": p.h, "density": p.rho,
-           "acceleration": sim.state.acc}[name]
+    arr = {
+        "position": p.pos,
+        "velocity": p.vel,
+        "smoothing_length": p.h,
+        "density": p.rho,
+        "acceleration": sim.state.acc,
+    }[name]
     sim.check_finite("test")
     i = p.n - 3
     arr[i] = np.nan

@@ -100,7 +100,9 @@ def run_reduce(args) -> int:
     from .grid import GridSpec
     from .reduce import reduce_snapshots, write_netcdf
 
-    ds = reduce_snapshots(args.snapshots, GridSpec.from_args(args), times=args.times, t_inject_yr=args.t_inject_yr)
+    ds = reduce_snapshots(
+        args.snapshots, GridSpec.from_args(args), times=args.times, t_inject_yr=args.t_inject_yr
+    )
     path = write_netcdf(ds, args.output)
     t = ds["time"].values
     print(

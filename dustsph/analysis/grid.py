@@ -24,7 +24,9 @@ __all__ = ["GridSpec", "disc_parameters", "make_grid"]
 
 R_SPACINGS = ("log", "linear")
 Z_SPACINGS = ("sinh", "linear")
-Z_STRETCH = 4.0  # z = z_max sinh(a xi) / sinh(a), xi uniform in [-1, 1]: 27x finer at the midplane than the top
+Z_STRETCH = (
+    4.0  # z = z_max sinh(a xi) / sinh(a), xi uniform in [-1, 1]: 27x finer at the midplane than the top
+)
 
 
 @dataclass(frozen=True)
@@ -33,24 +35,46 @@ class GridSpec(Table):
 
     nR: int = param(64, "radii of the (R, z) grid", ge=2, le=4096)
     nz: int = param(64, "heights of the (R, z) grid", ge=2, le=4096)
-    nxy: int = param(128, "pixels per side of the face-on slice, and along x of the edge-on one", ge=2, le=8192)
+    nxy: int = param(
+        128, "pixels per side of the face-on slice, and along x of the edge-on one", ge=2, le=8192
+    )
     nz_edge: int = param(64, "pixels along z of the edge-on slice", ge=2, le=8192)
     nz_vprof: int = param(101, "heights of the vertical profiles", ge=2, le=8192)
     r_spacing: str = param("log", "R spacing", choices=R_SPACINGS)
     z_spacing: str = param("sinh", "z spacing; sinh is finer near the midplane", choices=Z_SPACINGS)
-    r_min_au: float | None = param(None, "smallest R (default: the disc's R_in)", unit="au", ge=0, nullable=True)
-    r_max_au: float | None = param(None, "largest R (default: the disc's R_out)", unit="au", gt=0, nullable=True)
-    z_max_au: float | None = param(None, "largest |z| (default: 3.5 H(R_max))", unit="au", gt=0, nullable=True)
-    extent_au: float | None = param(None, "half width of the slices (default: R_max or the reach of the gas "
-                                    "kernels)", unit="au", gt=0, nullable=True)
-    z_edge_max_au: float | None = param(None, "half height of the edge-on slice (default: the reach of the gas "
-                                        "kernels)", unit="au", gt=0, nullable=True)
-    profile_radius_au: float = param(150.0, "radius of the vertical profiles (BF05 Fig. 5: 150)", unit="au", gt=0)
+    r_min_au: float | None = param(
+        None, "smallest R (default: the disc's R_in)", unit="au", ge=0, nullable=True
+    )
+    r_max_au: float | None = param(
+        None, "largest R (default: the disc's R_out)", unit="au", gt=0, nullable=True
+    )
+    z_max_au: float | None = param(
+        None, "largest |z| (default: 3.5 H(R_max))", unit="au", gt=0, nullable=True
+    )
+    extent_au: float | None = param(
+        None,
+        "half width of the slices (default: R_max or the reach of the gas kernels)",
+        unit="au",
+        gt=0,
+        nullable=True,
+    )
+    z_edge_max_au: float | None = param(
+        None,
+        "half height of the edge-on slice (default: the reach of the gas kernels)",
+        unit="au",
+        gt=0,
+        nullable=True,
+    )
+    profile_radius_au: float = param(
+        150.0, "radius of the vertical profiles (BF05 Fig. 5: 150)", unit="au", gt=0
+    )
 
     def check(self, where: str = "") -> None:
         if self.r_min_au is not None and self.r_max_au is not None and not self.r_min_au < self.r_max_au:
-            raise ValueError(f"{where}r_min_au = {self.r_min_au:g} must be smaller than {where}r_max_au = "
-                             f"{self.r_max_au:g}")
+            raise ValueError(
+                f"{where}r_min_au = {self.r_min_au:g} must be smaller than {where}r_max_au = "
+                f"{self.r_max_au:g}"
+            )
 
     @staticmethod
     def add_arguments(group) -> None:
@@ -62,13 +86,20 @@ class GridSpec(Table):
             if m["choices"]:
                 kw["choices"] = m["choices"]
             else:
-                kw["type"] = _int_at_least_2 if f.default is not None and isinstance(f.default, int) else float
+                kw["type"] = (
+                    _int_at_least_2 if f.default is not None and isinstance(f.default, int) else float
+                )
             group.add_argument("--" + f.name.replace("_", "-"), **kw)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "GridSpec":
-        return cls.from_dict({f.name: getattr(args, f.name) for f in dataclasses.fields(cls)
-                              if getattr(args, f.name, None) is not None})
+        return cls.from_dict(
+            {
+                f.name: getattr(args, f.name)
+                for f in dataclasses.fields(cls)
+                if getattr(args, f.name, None) is not None
+            }
+        )
 
     def cli_args(self) -> str:
         """The options that give this grid on the command line (the workflow's reduce rule)."""
@@ -168,23 +199,34 @@ def _cs_at_R(R, disc):
 def _scale_height(R, disc):
     return _cs_at_R(R, disc) / theory.keplerian_omega(R, disc["M_star"])
 
+
 def make_grid(disc: dict, gas_pos, gas_h, spec: GridSpec, support: float = 2.0) -> dict:
     """The grids (code units) of ``spec`` for a disc (:func:`disc_parameters`) whose gas particles are at
     ``gas_pos`` with smoothing lengths ``gas_h`` and kernel ``support`` (in units of h)."""
     rmin = units.au_to_code(spec.r_min_au) if spec.r_min_au is not None else disc["R_in"]
     rmax = units.au_to_code(spec.r_max_au) if spec.r_max_au is not None else disc["R_out"]
     if not (rmax > rmin >= 0):
-        raise ValueError(f"need 0 <= r_min < r_max, got {units.code_to_au(rmin)} and {units.code_to_au(rmax)} au")
+        raise ValueError(
+            f"need 0 <= r_min < r_max, got {units.code_to_au(rmin)} and {units.code_to_au(rmax)} au"
+        )
     if spec.r_spacing == "log":
         if rmin <= 0:
             raise ValueError("log-spaced R needs r_min > 0 (use --r-spacing linear for R from 0)")
         R = np.geomspace(rmin, rmax, spec.nR)
     else:
         R = np.linspace(rmin, rmax, spec.nR)
-    zmax = units.au_to_code(spec.z_max_au) if spec.z_max_au is not None else 3.5 * float(_scale_height(rmax, disc))
-    # the slices reach as far as the gas kernels do (99.9 % of them), so the gas surface (BF05 Fig. 2) is inside
-    reach_R = (float(np.percentile(np.hypot(gas_pos[:, 0], gas_pos[:, 1]) + support * gas_h, 99.9))
-               if len(gas_h) else 0)
+    zmax = (
+        units.au_to_code(spec.z_max_au)
+        if spec.z_max_au is not None
+        else 3.5 * float(_scale_height(rmax, disc))
+    )
+    # the slices reach as far as the gas kernels do (99.9 % of them), so the gas surface (BF05 Fig. 2) is
+    # inside
+    reach_R = (
+        float(np.percentile(np.hypot(gas_pos[:, 0], gas_pos[:, 1]) + support * gas_h, 99.9))
+        if len(gas_h)
+        else 0
+    )
     reach_z = float(np.percentile(np.abs(gas_pos[:, 2]) + support * gas_h, 99.9)) if len(gas_h) else 0
     ext = units.au_to_code(spec.extent_au) if spec.extent_au is not None else max(rmax, reach_R)
     zedge = units.au_to_code(spec.z_edge_max_au) if spec.z_edge_max_au is not None else max(zmax, reach_z)
@@ -194,5 +236,11 @@ def make_grid(disc: dict, gas_pos, gas_h, spec: GridSpec, support: float = 2.0) 
     zpmax = 4.0 * float(_scale_height(rprof, disc))
     xi = np.linspace(-1.0, 1.0, spec.nz)
     z = zmax * (np.sinh(Z_STRETCH * xi) / np.sinh(Z_STRETCH) if spec.z_spacing == "sinh" else xi)
-    return dict(R=R, z=z, xy=np.linspace(-ext, ext, spec.nxy), z_edge=np.linspace(-zedge, zedge, spec.nz_edge),
-                z_vprof=np.linspace(-zpmax, zpmax, spec.nz_vprof), R_prof=rprof)
+    return dict(
+        R=R,
+        z=z,
+        xy=np.linspace(-ext, ext, spec.nxy),
+        z_edge=np.linspace(-zedge, zedge, spec.nz_edge),
+        z_vprof=np.linspace(-zpmax, zpmax, spec.nz_vprof),
+        R_prof=rprof,
+    )

@@ -71,8 +71,11 @@ def _w_np(q, kk: int):
     :func:`dustsph.kernel.wk`."""
     q = np.asarray(q, dtype=np.float64)
     if kk == 0:
-        return CNORM * np.where(q < 1.0, 1.0 - 1.5 * q**2 + 0.75 * q**3,
-                                np.where(q < 2.0, 0.25 * np.clip(2.0 - q, 0, None) ** 3, 0.0))
+        return CNORM * np.where(
+            q < 1.0,
+            1.0 - 1.5 * q**2 + 0.75 * q**3,
+            np.where(q < 2.0, 0.25 * np.clip(2.0 - q, 0, None) ** 3, 0.0),
+        )
     out = np.clip(3.0 - q, 0, None) ** 5
     out -= 6.0 * np.clip(2.0 - q, 0, None) ** 5
     out += 15.0 * np.clip(1.0 - q, 0, None) ** 5
@@ -80,7 +83,8 @@ def _w_np(q, kk: int):
 
 
 def _build_column_tables(kk: int, n: int = _NTAB):
-    """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt on [0, support], by Gauss-Legendre
+    """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt on [0, support], by
+    Gauss-Legendre
     on the pieces between the kernel's break points."""
     qmax = support(kk)
     q = np.linspace(0.0, qmax, n)

@@ -1,4 +1,5 @@
-"""Reductions on disk: netCDF4 files written atomically, read back, and joined by grain size for the figures."""
+"""Reductions on disk: netCDF4 files written atomically, read back, and joined by grain size for the
+figures."""
 
 from __future__ import annotations
 

@@ -89,7 +89,9 @@ def _reduce_species(p, sel, grid, kernel):
     mer = azimuthal_average(pos, h, w, R, z, kernel=kernel)
     mid = azimuthal_average(pos, h, w, R, np.zeros(1), kernel=kernel)[:, 0, :]
     col, colz2 = azimuthal_column(pos, h, w[:, :2], R, kernel=kernel)
-    vp = azimuthal_average(pos, h, w[:, [0, 2]], np.array([grid["R_prof"]]), grid["z_vprof"], kernel=kernel)[0]
+    vp = azimuthal_average(pos, h, w[:, [0, 2]], np.array([grid["R_prof"]]), grid["z_vprof"], kernel=kernel)[
+        0
+    ]
     face = slice_map(pos, h, m, grid["xy"], grid["xy"], "xy", 0.0, kernel=kernel)
     edge = slice_map(pos, h, m, grid["xy"], grid["z_edge"], "xz", 0.0, kernel=kernel)
     Rb = np.hypot(pos[:, 0], pos[:, 1])
@@ -236,6 +238,7 @@ def _reduce_one(snap, grid, disc, grain_code, kernel):
     )
     return out, theory_prof, has_dust
 
+
 # ------------------------------------------------------------------------------------------------------------
 # public API
 # ------------------------------------------------------------------------------------------------------------
@@ -284,8 +287,9 @@ def _injection_time(snaps, paths):
     return float(snaps[0][1].time), f"first snapshot given ({snaps[0][0].name}; no dust)"
 
 
-def reduce_snapshots(paths, grid: GridSpec | None = None, *, times: str = "all", t_inject_yr: float | None = None,
-                     **options) -> xr.Dataset:
+def reduce_snapshots(
+    paths, grid: GridSpec | None = None, *, times: str = "all", t_inject_yr: float | None = None, **options
+) -> xr.Dataset:
     """Reduce the snapshots of one run (one grain size) to an :class:`xarray.Dataset` (see module docstring).
 
     Parameters
@@ -301,7 +305,8 @@ def reduce_snapshots(paths, grid: GridSpec | None = None, *, times: str = "all",
     Returns
     -------
     xarray.Dataset with dimension ``time`` (length >= 1), CF attributes, and attributes ``grain_size_cm``,
-    ``grain_label``, ``grain_density_gcc``, ``config`` (JSON), ``dustsph_version``, ``dust_present``, ``kernel``.
+    ``grain_label``, ``grain_density_gcc``, ``config`` (JSON), ``dustsph_version``, ``dust_present``,
+    ``kernel``.
 
     Raises
     ------
@@ -311,7 +316,9 @@ def reduce_snapshots(paths, grid: GridSpec | None = None, *, times: str = "all",
     if grid is None:
         grid = GridSpec.from_dict(options)
     elif options:
-        raise ValueError(f"give the grid options either as a GridSpec or as keywords, not both ({', '.join(options)})")
+        raise ValueError(
+            f"give the grid options either as a GridSpec or as keywords, not both ({', '.join(options)})"
+        )
     if times not in TIMES:
         raise ValueError(f"times {times!r} unknown; allowed: {', '.join(TIMES)}")
     files = expand_snapshot_paths(paths)
@@ -344,7 +351,9 @@ def reduce_snapshots(paths, grid: GridSpec | None = None, *, times: str = "all",
     disc = disc_parameters(first.config, first.particles.pos[gsel])
     kernel = (first.config.get("physics") or {}).get("kernel", "M4")
     spec = grid
-    grid = make_grid(disc, first.particles.pos[gsel], first.particles.h[gsel], spec, support(kernel_code(kernel)))
+    grid = make_grid(
+        disc, first.particles.pos[gsel], first.particles.h[gsel], spec, support(kernel_code(kernel))
+    )
     grain_code = None
     if grain_cm is not None:
         grain_code = (units.cm_to_code(grain_cm), units.gcc_to_code(grain_gcc))

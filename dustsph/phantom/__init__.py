@@ -61,12 +61,46 @@ Differences between the codes a user must know (also in docs/phantom.md):
   eq. 9); Phantom recomputes h at start-up. The dusty-disc build uses the M6 quintic kernel (hfact 1.0)
   unless built with ``KERNEL=cubic`` (BF05's M4, hfact 1.2).
 """
+
 from __future__ import annotations
 
 from .dumps import import_file, read_dump
-from .infile import (GG_PHANTOM_CGS, IDUST, IGAS, KERNEL_HFACT, STARS, TESTED_VERSION, TIME_RATIO, UTIME_S, g_code,
-                     g_is_unity, header_units, infile_options, infile_path, not_carried, read_infile, write_infile)
+from .infile import (
+    GG_PHANTOM_CGS,
+    IDUST,
+    IGAS,
+    KERNEL_HFACT,
+    STARS,
+    TESTED_VERSION,
+    TIME_RATIO,
+    UTIME_S,
+    g_code,
+    g_is_unity,
+    header_units,
+    infile_options,
+    infile_path,
+    not_carried,
+    read_infile,
+    write_infile,
+)
 
-__all__ = ["GG_PHANTOM_CGS", "IDUST", "IGAS", "KERNEL_HFACT", "STARS", "TESTED_VERSION", "TIME_RATIO", "UTIME_S",
-           "g_code", "g_is_unity", "header_units", "import_file", "infile_options", "infile_path", "not_carried",
-           "read_dump", "read_infile", "write_infile"]
+__all__ = [
+    "GG_PHANTOM_CGS",
+    "IDUST",
+    "IGAS",
+    "KERNEL_HFACT",
+    "STARS",
+    "TESTED_VERSION",
+    "TIME_RATIO",
+    "UTIME_S",
+    "g_code",
+    "g_is_unity",
+    "header_units",
+    "import_file",
+    "infile_options",
+    "infile_path",
+    "not_carried",
+    "read_dump",
+    "read_infile",
+    "write_infile",
+]

@@ -1,5 +1,6 @@
 """Phantom dumps as dustsph snapshots (``dustsph import``; the package docstring, :mod:`dustsph.phantom`,
 gives the conversions)."""
+
 from __future__ import annotations
 
 import math
@@ -11,7 +12,18 @@ import numpy as np
 from .. import units
 from ..params import Table, param
 from ..particles import DUST, GAS, Particles
-from .infile import _HDF5_SIGNATURE, _READ_ERRORS, G_UNITY_TOL, IDRAG, IDUST, IGAS, TYPE_LABELS, _in_float, g_code, read_infile
+from .infile import (
+    _HDF5_SIGNATURE,
+    _READ_ERRORS,
+    G_UNITY_TOL,
+    IDRAG,
+    IDUST,
+    IGAS,
+    TYPE_LABELS,
+    _in_float,
+    g_code,
+    read_infile,
+)
 
 
 @dataclass(frozen=True)
@@ -22,6 +34,7 @@ class ImportedDisc(Table):
     p: float = param(1.5, "surface density index, Sigma ~ R^-p", ge=0, lt=2)
     R_in_au: float = param(0.5, "inner radius", unit="au", gt=0)
     R_out_au: float = param(300.0, "outer radius", unit="au", gt=0)
+
 
 # ------------------------------------------------------------------------------------------------ import
 def _is_dustsph_snapshot(path: Path) -> bool:
@@ -67,8 +80,15 @@ def _fit_p(R: np.ndarray, m: np.ndarray) -> float | None:
     return float(-slope)
 
 
-def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float | None = None,
-              gas_only: bool = False, settings=()):
+def read_dump(
+    path,
+    *,
+    infile=None,
+    m_star: float | None = None,
+    r_acc_au: float | None = None,
+    gas_only: bool = False,
+    settings=(),
+):
     """A Phantom full dump as a dustsph :class:`~dustsph.io.Snapshot` in dustsph code units (see the module).
 
     Parameters
@@ -113,8 +133,10 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     prm = dict(parts.params)
     fileid = str(prm.get("file_identifier", ""))
     if not fileid.startswith("F"):
-        raise ValueError(f"{path}: not a full Phantom dump (file identifier {fileid[:40]!r}): small dumps "
-                         "hold no velocities; use a full dump (nfulldump = 1 in the .in file)")
+        raise ValueError(
+            f"{path}: not a full Phantom dump (file identifier {fileid[:40]!r}): small dumps "
+            "hold no velocities; use a full dump (nfulldump = 1 in the .in file)"
+        )
     missing = [c for c in ("x", "y", "z", "h", "vx", "vy", "vz") if c not in parts.columns]
     if missing:
         raise ValueError(f"{path}: the dump lacks the arrays {', '.join(missing)}")
@@ -132,18 +154,23 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     # --- particle types
     ntypes = int(prm.get("ntypes", 8))
     n_dust_types = max((ntypes - 6) // 2, 1)
-    itype = parts["itype"].to_numpy().astype(np.int64) if "itype" in parts.columns \
-        else np.full(len(parts), IGAS)
+    itype = (
+        parts["itype"].to_numpy().astype(np.int64) if "itype" in parts.columns else np.full(len(parts), IGAS)
+    )
     present = sorted(set(itype.tolist()))
     dust_types = [t for t in present if IDUST <= t < IDUST + n_dust_types]
     bad = [t for t in present if t != IGAS and t not in dust_types]
     if bad:
         named = ", ".join(f"{t} ({_type_label(t, n_dust_types)})" for t in bad)
-        raise ValueError(f"{path}: particle type(s) {named} have no dustsph counterpart; dustsph reads gas "
-                         "(itype 1) and one dust species (itype 7)")
+        raise ValueError(
+            f"{path}: particle type(s) {named} have no dustsph counterpart; dustsph reads gas "
+            "(itype 1) and one dust species (itype 7)"
+        )
     if len(dust_types) > 1:
-        raise ValueError(f"{path}: {len(dust_types)} dust species (itypes {dust_types}): a dustsph run has "
-                         "one grain size; split the dump by species first")
+        raise ValueError(
+            f"{path}: {len(dust_types)} dust species (itypes {dust_types}): a dustsph run has "
+            "one grain size; split the dump by species first"
+        )
     h_raw = parts["h"].to_numpy().astype(np.float64)
     species = np.where(itype == IGAS, GAS, DUST).astype(np.int8)
     mass_of = {}
@@ -151,11 +178,15 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
         key = "massoftype" if t == 1 else f"massoftype_{t}"
         m = _header_float(prm, key, path)
         if not m > 0:
-            raise ValueError(f"{path}: {key} = {m!r} for {int((itype == t).sum())} particles of type {t}: "
-                             "must be > 0")
+            raise ValueError(
+                f"{path}: {key} = {m!r} for {int((itype == t).sum())} particles of type {t}: must be > 0"
+            )
         mass_of[t] = m * mr
-    mass = np.array([mass_of[t] for t in present])[np.searchsorted(present, itype)] if len(itype) \
+    mass = (
+        np.array([mass_of[t] for t in present])[np.searchsorted(present, itype)]
+        if len(itype)
         else np.zeros(0)
+    )
     alive = h_raw > 0
     records = {k: np.zeros(2) for k in ("accreted_mass", "escaped_mass")}
     counts = {k: np.zeros(2, dtype=np.int64) for k in ("accreted_count", "escaped_count")}
@@ -166,14 +197,22 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
         records["escaped_mass"][code] = mass[esc].sum()
         counts["accreted_count"][code] = acc.sum()
         counts["escaped_count"][code] = esc.sum()
-    own = {"maccr_gas": ("accreted_mass", GAS), "maccr_dust": ("accreted_mass", DUST),
-           "mesc_gas": ("escaped_mass", GAS), "mesc_dust": ("escaped_mass", DUST)}
+    own = {
+        "maccr_gas": ("accreted_mass", GAS),
+        "maccr_dust": ("accreted_mass", DUST),
+        "mesc_gas": ("escaped_mass", GAS),
+        "mesc_dust": ("escaped_mass", DUST),
+    }
     notes = []
     if all(k in prm for k in own):  # a dustsph export: its records, exactly
         for k, (rec, code) in own.items():
             records[rec][code] += float(prm[k]) * mr
-        own_counts = {"naccr_gas": ("accreted_count", GAS), "naccr_dust": ("accreted_count", DUST),
-                      "nesc_gas": ("escaped_count", GAS), "nesc_dust": ("escaped_count", DUST)}
+        own_counts = {
+            "naccr_gas": ("accreted_count", GAS),
+            "naccr_dust": ("accreted_count", DUST),
+            "nesc_gas": ("escaped_count", GAS),
+            "nesc_dust": ("escaped_count", DUST),
+        }
         for k, (rec, code) in own_counts.items():
             counts[rec][code] += int(prm.get(k, 0))
 
@@ -185,8 +224,10 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if nsink > 1:
         raise ValueError(f"{path}: {nsink} sink particles; dustsph has one star (at most one sink)")
     if iext not in (0, 1):
-        raise ValueError(f"{path}: iexternalforce = {iext}; dustsph's star is Phantom's point mass "
-                         "(iexternalforce = 1) or one sink")
+        raise ValueError(
+            f"{path}: iexternalforce = {iext}; dustsph's star is Phantom's point mass "
+            "(iexternalforce = 1) or one sink"
+        )
     if iext == 1 and nsink:
         raise ValueError(f"{path}: a sink particle and iexternalforce = 1: two stars; dustsph has one")
     offset = np.zeros(3)
@@ -205,12 +246,16 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
         missing_acc = macc - records["accreted_mass"].sum()
         if missing_acc > 1e-12 * max(macc, 1e-300) and not all(k in prm for k in own):
             records["accreted_mass"][GAS] += missing_acc  # the particles are gone from the dump
-            notes.append(f"the sink accreted {missing_acc:.6g} M_sun more than the dump's accreted particles "
-                         "hold (Phantom does not record of which species): counted as accreted gas")
+            notes.append(
+                f"the sink accreted {missing_acc:.6g} M_sun more than the dump's accreted particles "
+                "hold (Phantom does not record of which species): counted as accreted gas"
+            )
     elif iext == 1:
         if not all(k in prm for k in own):
-            notes.append("Phantom's dumps hold no accreted mass of its external star: the accreted and "
-                         "escaped records count only the dead particles in this dump")
+            notes.append(
+                "Phantom's dumps hold no accreted mass of its external star: the accreted and "
+                "escaped records count only the dead particles in this dump"
+            )
         M_star = _in_float(opts, "mass1", infile)
         r_acc = _in_float(opts, "accradius1", infile)
         r_acc = r_acc * lr if r_acc is not None else None
@@ -221,14 +266,18 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if r_acc_au is not None:
         r_acc = units.au_to_code(float(r_acc_au))
     if star["kind"] == "external" and (M_star is None or r_acc is None):
-        lacking = [w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc))
-                   if v is None]
-        raise ValueError(f"{path}: iexternalforce = 1: the star's {' and '.join(lacking)} "
-                         f"{'are' if len(lacking) > 1 else 'is'} in Phantom's .in file, not the dump: give "
-                         "--infile RUN.in, or --m-star and --r-acc")
+        lacking = [
+            w for w, v in (("mass (mass1)", M_star), ("accretion radius (accradius1)", r_acc)) if v is None
+        ]
+        raise ValueError(
+            f"{path}: iexternalforce = 1: the star's {' and '.join(lacking)} "
+            f"{'are' if len(lacking) > 1 else 'is'} in Phantom's .in file, not the dump: give "
+            "--infile RUN.in, or --m-star and --r-acc"
+        )
     if star["kind"] == "none" and (m_star is not None or r_acc_au is not None):
-        raise ValueError(f"{path}: no sink and iexternalforce = 0 (no star): --m-star and --r-acc have "
-                         "nothing to set")
+        raise ValueError(
+            f"{path}: no sink and iexternalforce = 0 (no star): --m-star and --r-acc have nothing to set"
+        )
     if M_star is not None and not M_star > 0:
         raise ValueError(f"{path}: the star's mass {M_star!r} M_sun must be > 0")
     if r_acc is not None and not r_acc >= 0:
@@ -243,8 +292,11 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
             raise ValueError(f"{path}: iorig holds repeated particle ids")
     else:
         ids = np.arange(len(parts), dtype=np.int64)
-    rho = parts["rho"].to_numpy(dtype=np.float64) * (mr / lr**3) if "rho" in parts.columns \
+    rho = (
+        parts["rho"].to_numpy(dtype=np.float64) * (mr / lr**3)
+        if "rho" in parts.columns
         else np.zeros(len(parts))
+    )
     keep = alive & ((species == GAS) if gas_only else True)
     n_dropped = int((alive & (species == DUST)).sum()) if gas_only else 0
     p = Particles(pos[keep], vel[keep], mass[keep], h_raw[keep] * lr, species[keep], ids[keep], rho[keep])
@@ -274,8 +326,9 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if ieos == 3 and not q > 0:
         raise ValueError(f"{path}: ieos = 3 with qfacdisc = {q!r}: Phantom itself refuses qfacdisc <= 0")
     # Phantom: c_s = sqrt(polyk) r_ph^-q in its units; dustsph: c_s = cs0 (R / R0)^-q with R0 = 1 (100 au)
-    physics.update(eos="power-law" if ieos == 3 else "isothermal", q=q, R0=1.0,
-                   cs0=math.sqrt(polyk) * vr * lr**q)
+    physics.update(
+        eos="power-law" if ieos == 3 else "isothermal", q=q, R0=1.0, cs0=math.sqrt(polyk) * vr * lr**q
+    )
     if "alpha" in prm and float(prm["alpha"]) >= 0:
         physics["zeta"] = float(prm["alpha"])
     if "xmin" in prm and "xmax" in prm:
@@ -307,10 +360,16 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
 
     g = p.species == GAS
     Rg = np.hypot(p.pos[g, 0], p.pos[g, 1])
-    setup = {"problem": "phantom", "source": str(path), "file_identifier": fileid.strip(),
-             "phantom_units": {"udist_cm": udist, "umass_g": umass, "utime_s": utime, "G_code": G_ph},
-             "infile": str(infile) if infile is not None else None, "star": star,
-             "R0_au": 100.0, "q": q}
+    setup = {
+        "problem": "phantom",
+        "source": str(path),
+        "file_identifier": fileid.strip(),
+        "phantom_units": {"udist_cm": udist, "umass_g": umass, "utime_s": utime, "G_code": G_ph},
+        "infile": str(infile) if infile is not None else None,
+        "star": star,
+        "R0_au": 100.0,
+        "q": q,
+    }
     if len(Rg):
         setup["R_in_au"] = float(units.code_to_au(Rg.min()))
         setup["R_out_au"] = float(units.code_to_au(Rg.max()))
@@ -332,11 +391,24 @@ def read_dump(path, *, infile=None, m_star: float | None = None, r_acc_au: float
     if has_dust:
         t_inj = float(prm["t_inject"]) * tr if "t_inject" in prm else 0.0
         m_d, m_g = p.mass[p.species == DUST].sum(), p.mass[g].sum()
-        config["dust"] = {"grain_size": units.format_length_cm(grain_cm),
-                          "grain_label": units.format_length_cm(grain_cm), "grain_size_cm": grain_cm,
-                          "dust_fraction": float(m_d / (m_d + m_g)), "grain_density_gcc": grain_gcc}
-    snap = Snapshot(p, time=time, step=0, config=config, grain_size_cm=grain_cm, grain_density_gcc=grain_gcc,
-                    t_inject=t_inj if has_dust else None, **records, **counts)
+        config["dust"] = {
+            "grain_size": units.format_length_cm(grain_cm),
+            "grain_label": units.format_length_cm(grain_cm),
+            "grain_size_cm": grain_cm,
+            "dust_fraction": float(m_d / (m_d + m_g)),
+            "grain_density_gcc": grain_gcc,
+        }
+    snap = Snapshot(
+        p,
+        time=time,
+        step=0,
+        config=config,
+        grain_size_cm=grain_cm,
+        grain_density_gcc=grain_gcc,
+        t_inject=t_inj if has_dust else None,
+        **records,
+        **counts,
+    )
     snap.import_summary = {"n_dust_dropped": n_dropped, "notes": notes, "G_code": G_ph}
     return snap
 
@@ -360,9 +432,17 @@ def _drop_dust(snap):
     nacc[DUST] = nesc[DUST] = 0
     initial = snap.initial_mass.copy()
     initial[DUST] = 0.0
-    new = Snapshot(p.select(p.species == GAS), time=snap.time, step=snap.step, config=config,
-                   accreted_mass=acc, escaped_mass=esc, accreted_count=nacc, escaped_count=nesc,
-                   initial_mass=initial)
+    new = Snapshot(
+        p.select(p.species == GAS),
+        time=snap.time,
+        step=snap.step,
+        config=config,
+        accreted_mass=acc,
+        escaped_mass=esc,
+        accreted_count=nacc,
+        escaped_count=nesc,
+        initial_mass=initial,
+    )
     return new, p.count(DUST)
 
 
@@ -405,8 +485,9 @@ def import_file(path, output, *, overwrite: bool = False, **options) -> tuple[Pa
     if _is_dustsph_snapshot(path):
         extra = {k for k in ("infile", "m_star", "r_acc_au") if options.get(k) is not None}
         if extra:
-            raise ValueError(f"{path} is a dustsph snapshot: {', '.join(sorted(extra))} apply to Phantom "
-                             "dumps only")
+            raise ValueError(
+                f"{path} is a dustsph snapshot: {', '.join(sorted(extra))} apply to Phantom dumps only"
+            )
         snap = read_snapshot(path)
         dropped = 0
         if options.get("gas_only"):
@@ -414,7 +495,9 @@ def import_file(path, output, *, overwrite: bool = False, **options) -> tuple[Pa
         if options.get("settings"):
             physics = {**default_physics(), **(snap.config.get("physics") or {})}
             setup = dict(snap.config.get("setup") or {})
-            numeric = {k: v for k, v in setup.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+            numeric = {
+                k: v for k, v in setup.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+            }
             apply_settings(list(options["settings"]), numeric, setup, physics)
             check_physics(physics)
             snap.config = {**snap.config, "physics": physics, "setup": setup}

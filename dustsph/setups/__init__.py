@@ -3,6 +3,7 @@
 problem needs) and ``build(params, physics) -> Snapshot`` (``params``: the checked values as a dict).
 :func:`make` resolves ``--set`` overrides, validates and builds.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -39,9 +40,14 @@ def two_fluid(gas_pos, dust_pos, vel, m_gas: float, m_dust: float, h: float):
     from ..particles import DUST, GAS, Particles
 
     ng, nd = len(gas_pos), len(dust_pos)
-    return Particles(np.concatenate([gas_pos, dust_pos]), vel,
-                     np.concatenate([np.full(ng, m_gas), np.full(nd, m_dust)]), np.full(ng + nd, h),
-                     np.concatenate([np.full(ng, GAS, np.int8), np.full(nd, DUST, np.int8)]), np.arange(ng + nd))
+    return Particles(
+        np.concatenate([gas_pos, dust_pos]),
+        vel,
+        np.concatenate([np.full(ng, m_gas), np.full(nd, m_dust)]),
+        np.full(ng + nd, h),
+        np.concatenate([np.full(ng, GAS, np.int8), np.full(nd, DUST, np.int8)]),
+        np.arange(ng + nd),
+    )
 
 
 def lattice(nx: int, ny: int, nz: int, dx: float, dy: float, dz: float, origin=(0.0, 0.0, 0.0)):

@@ -1,9 +1,10 @@
 """Uniform periodic box of gas (density tests and benchmarks): cubic lattice or random positions."""
+
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..io import Snapshot
 from ..params import Table, param
@@ -38,6 +39,7 @@ def build(p, physics):
     N = len(pos)
     m = p["rho"] * L**3 / N
     physics.update(cs0=p["cs"], box=[L, L, L])
-    parts = Particles(pos, np.zeros((N, 3)), np.full(N, m), np.full(N, 1.2 * dx), np.full(N, GAS, np.int8),
-                      np.arange(N))
+    parts = Particles(
+        pos, np.zeros((N, 3)), np.full(N, m), np.full(N, 1.2 * dx), np.full(N, GAS, np.int8), np.arange(N)
+    )
     return Snapshot(parts, config={"setup": {"problem": "box", **p}, "physics": physics})

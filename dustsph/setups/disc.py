@@ -14,6 +14,7 @@ rotation curve; the switched beta term brings it to 0.3-0.4 c_s without most of 
 unswitched beta adds.
 ``av_beta=0`` gives BF05's scheme.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,39 +32,56 @@ from ..particles import GAS, Particles
 class Params(Table):
     """The disc's parameters; the study's ``disc:`` block is this table (workflow schema and checks)."""
 
-    N_gas: int = param(25000, "number of gas particles (BF05: ~25 000 low, ~160 000 high resolution)", ge=10,
-                       le=100_000_000)
+    N_gas: int = param(
+        25000, "number of gas particles (BF05: ~25 000 low, ~160 000 high resolution)", ge=10, le=100_000_000
+    )
     M_gas: float = param(0.0099, "gas disc mass (BF05: 0.0099)", unit="M_sun", gt=0, le=1)
     M_star: float = param(1.0, "star mass", unit="M_sun", gt=0)
     R_in_au: float = param(0.5, "inner radius (BF05: 0.5); must be smaller than R_out_au", unit="au", gt=0)
     R_out_au: float = param(300.0, "outer radius (BF05: 300)", unit="au", gt=0, le=100_000)
     p: float = param(1.5, "surface density index, Sigma ~ R^-p (BF05: 3/2)", ge=0, lt=2)
     q: float = param(0.375, "sound speed index, c_s ~ R^-q, T ~ R^-2q (BF05: 3/8)", ge=0, le=2)
-    H_over_R: float = param(0.05, "aspect ratio H/R at R0_au (not in our copy of BF05; PHYSICS.md section 1)",
-                            gt=0, le=1)
+    H_over_R: float = param(
+        0.05, "aspect ratio H/R at R0_au (not in our copy of BF05; PHYSICS.md section 1)", gt=0, le=1
+    )
     R0_au: float = param(100.0, "reference radius of the power laws (BF05: 100)", unit="au", gt=0)
-    r_acc_au: float = param(0.4, "accretion radius of the star (BF05: 0.4); must be smaller than R_in_au",
-                            unit="au", gt=0)
-    r_escape_au: float = param(3000.0, "particles beyond this radius are removed and counted as escaped; 0 = "
-                               "never; must exceed R_out_au", unit="au", ge=0)
+    r_acc_au: float = param(
+        0.4, "accretion radius of the star (BF05: 0.4); must be smaller than R_in_au", unit="au", gt=0
+    )
+    r_escape_au: float = param(
+        3000.0,
+        "particles beyond this radius are removed and counted as escaped; 0 = never; must exceed R_out_au",
+        unit="au",
+        ge=0,
+    )
     zeta: float = param(0.1, "artificial viscosity parameter zeta (BF05's name for alpha)", ge=0, le=10)
-    av_beta: float = param(1.0, "quadratic viscosity beta on approaching pairs, damps the particle noise",
-                           ge=0, le=10, bf05=0)
-    av_switch: str = param("balsara", "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' "
-                           "(beta everywhere)", choices=("balsara", "none"))
-    pressure_corrected: bool = param(False, "start with pressure-corrected instead of Keplerian rotation",
-                                     bf05=False)
+    av_beta: float = param(
+        1.0, "quadratic viscosity beta on approaching pairs, damps the particle noise", ge=0, le=10, bf05=0
+    )
+    av_switch: str = param(
+        "balsara",
+        "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)",
+        choices=("balsara", "none"),
+    )
+    pressure_corrected: bool = param(
+        False, "start with pressure-corrected instead of Keplerian rotation", bf05=False
+    )
     seed: int = param(42, "random seed of the particle placement", ge=0)
 
     def check(self, where: str = "") -> None:
         w = where
         if not self.R_in_au < self.R_out_au:
-            raise ValueError(f"{w}R_in_au = {self.R_in_au:g} must be smaller than {w}R_out_au = {self.R_out_au:g}")
+            raise ValueError(
+                f"{w}R_in_au = {self.R_in_au:g} must be smaller than {w}R_out_au = {self.R_out_au:g}"
+            )
         if not self.r_acc_au < self.R_in_au:
-            raise ValueError(f"{w}r_acc_au = {self.r_acc_au:g} must be smaller than {w}R_in_au = {self.R_in_au:g}")
+            raise ValueError(
+                f"{w}r_acc_au = {self.r_acc_au:g} must be smaller than {w}R_in_au = {self.R_in_au:g}"
+            )
         if self.r_escape_au and self.r_escape_au <= self.R_out_au:
-            raise ValueError(f"{w}r_escape_au = {self.r_escape_au:g} must exceed {w}R_out_au = "
-                             f"{self.R_out_au:g} (or be 0)")
+            raise ValueError(
+                f"{w}r_escape_au = {self.r_escape_au:g} must exceed {w}R_out_au = {self.R_out_au:g} (or be 0)"
+            )
 
 
 PHYSICS = {"eos": "power-law", "gravity": True}
@@ -106,10 +124,20 @@ def build(prm, physics):
     vphi = np.sqrt(vphi2)
     pos = np.stack([R * np.cos(phi), R * np.sin(phi), z], axis=1)
     vel = np.stack([-vphi * np.sin(phi), vphi * np.cos(phi), np.zeros(N)], axis=1)
-    physics.update(cs0=cs0, q=q, R0=R0, M_star=gm, r_acc=units.au_to_code(prm["r_acc_au"]),
-                   r_escape=units.au_to_code(prm["r_escape_au"]), zeta=prm["zeta"], av_beta=prm["av_beta"],
-                   av_switch=prm["av_switch"])
+    physics.update(
+        cs0=cs0,
+        q=q,
+        R0=R0,
+        M_star=gm,
+        r_acc=units.au_to_code(prm["r_acc_au"]),
+        r_escape=units.au_to_code(prm["r_escape_au"]),
+        zeta=prm["zeta"],
+        av_beta=prm["av_beta"],
+        av_switch=prm["av_switch"],
+    )
     parts = Particles(pos, vel, np.full(N, m), h, np.full(N, GAS, np.int8), np.arange(N))
     unresolved = float(np.mean(h_est > H))
-    return Snapshot(parts, config={"setup": {"problem": "disc", **prm, "unresolved_fraction": unresolved},
-                                   "physics": physics})
+    return Snapshot(
+        parts,
+        config={"setup": {"problem": "disc", **prm, "unresolved_fraction": unresolved}, "physics": physics},
+    )

@@ -1,11 +1,12 @@
 """DUSTYBOX (Laibe & Price 2011): a uniform periodic gas-dust mixture with a velocity difference and no
 pressure gradient. Gas on a cubic lattice; dust on the same lattice shifted by ``dust_offset`` of a spacing
 in every direction (0.5: body-centred, so no two particles coincide)."""
+
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..io import Snapshot
 from ..params import Table, param
@@ -45,5 +46,9 @@ def build(p, physics):
     physics.update(cs0=p["cs"], box=[L, L, L], drag_K=p["K"])
     # h guess for the combined number density 2/dx^3 (the h-n solve refines it)
     parts = two_fluid(pos[:N], pos[N:], vel, mg, md, physics["hfact"] * dx / 2 ** (1 / 3))
-    return Snapshot(parts, config={"setup": {"problem": "dustybox", **p}, "physics": physics},
-                    grain_size_cm=0.0, grain_density_gcc=physics["grain_density_gcc"])
+    return Snapshot(
+        parts,
+        config={"setup": {"problem": "dustybox", **p}, "physics": physics},
+        grain_size_cm=0.0,
+        grain_density_gcc=physics["grain_density_gcc"],
+    )

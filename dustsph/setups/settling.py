@@ -3,7 +3,8 @@
 
 The gas is a cubic lattice (n_xy x n_xy x n_z, one spacing in every direction) out to +-z_max_H H whose
 particle masses follow the Gaussian, so h is uniform and the column is resolved at all heights (h from the
-number density, BF05 eq. 9, copes with the unequal masses). Epstein drag gives t_s = s rho_int / (rho_g c_s): strong drag, terminal velocity -Omega^2 t_s z;
+number density, BF05 eq. 9, copes with the unequal masses). Epstein drag gives t_s = s rho_int / (rho_g c_s):
+strong drag, terminal velocity -Omega^2 t_s z;
 weak drag, damped oscillation z'' + z'/t_s + Omega^2 z = 0 (PHYSICS.md section 7). With grain_size_cm = 0
 the column holds gas only (relax it, then ``add-dust``).
 
@@ -14,15 +15,15 @@ particle, grains that cross the midplane together (St >~ 1) raise the number den
 so much that the gas density estimate, and with it the drag, blows up there; the validation uses tracer dust
 for them.
 """
+
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import units
-from dataclasses import dataclass
-
 from ..io import Snapshot
 from ..params import Table, param
 from ..particles import DUST, GAS, Particles
@@ -73,12 +74,25 @@ def build(p, physics):
     h = np.full(N, physics["hfact"] * d)
     physics.update(cs0=cs, box=[Lxy, Lxy, 0.0], omega_z=omega, zeta=p["zeta"])
     gas = Particles(g, np.zeros((N, 3)), m, h, np.full(N, GAS, np.int8), np.arange(N))
-    cfg = {"setup": {"problem": "settling", **p, "H": H, "omega": omega, "rho0": rho0, "z_max": zmax},
-           "physics": physics}
+    cfg = {
+        "setup": {"problem": "settling", **p, "H": H, "omega": omega, "rho0": rho0, "z_max": zmax},
+        "physics": physics,
+    }
     if p["grain_size_cm"] <= 0:
         return Snapshot(gas, config=cfg)
     physics.update(grain_size_cm=p["grain_size_cm"], grain_density_gcc=p["grain_density_gcc"])
-    dust = Particles(g.copy(), np.zeros((N, 3)), m * p["dust_to_gas"], h.copy(),
-                     np.full(N, DUST, np.int8), N + np.arange(N))
-    return Snapshot(Particles.concatenate([gas, dust]), config=cfg, grain_size_cm=p["grain_size_cm"],
-                    grain_density_gcc=p["grain_density_gcc"], t_inject=0.0)
+    dust = Particles(
+        g.copy(),
+        np.zeros((N, 3)),
+        m * p["dust_to_gas"],
+        h.copy(),
+        np.full(N, DUST, np.int8),
+        N + np.arange(N),
+    )
+    return Snapshot(
+        Particles.concatenate([gas, dust]),
+        config=cfg,
+        grain_size_cm=p["grain_size_cm"],
+        grain_density_gcc=p["grain_density_gcc"],
+        t_inject=0.0,
+    )

@@ -3,11 +3,12 @@
 Equal-mass particles on cubic-like lattices: spacing dx in the dense left state; in the right state the
 cross-section holds round(n_yz (rho_R/rho_L)^(1/3)) particles and the x-spacing makes the density exact.
 """
+
 from __future__ import annotations
 
-import numpy as np
-
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..io import Snapshot
 from ..params import Table, param
@@ -47,7 +48,7 @@ def build(p, physics):
     pos = np.concatenate([left, right])
     vel = np.zeros_like(pos)
     vel[: len(left), 0] = p["v_L"]
-    vel[len(left):, 0] = p["v_R"]
+    vel[len(left) :, 0] = p["v_R"]
     mass = np.concatenate([np.full(len(left), m), np.full(len(right), m_r)])
     h = np.concatenate([np.full(len(left), 1.2 * dx), np.full(len(right), 1.2 * dx_r)])
     N = len(pos)

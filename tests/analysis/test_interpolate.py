@@ -70,7 +70,9 @@ def test_points_match_direct_sum(blob):
     # the quintic M6 (support 3h), written out: W = ((3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5) / (120 pi h^3)
     t = [np.clip(k - q, 0, None) ** 5 for k in (3.0, 2.0, 1.0)]
     ref6 = (m[None] * (t[0] - 6 * t[1] + 15 * t[2]) / (120 * np.pi * h[None] ** 3)).sum(axis=1)
-    np.testing.assert_allclose(I.interpolate_points(pos, h, m, pts, kernel="M6"), ref6, rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(
+        I.interpolate_points(pos, h, m, pts, kernel="M6"), ref6, rtol=1e-12, atol=1e-300
+    )
     assert (d < 3 * h[None]).sum() > (d < 2 * h[None]).sum()  # the wider support is exercised
 
 
@@ -95,11 +97,14 @@ def test_slice_and_column_maps(blob, kernel):
     y = np.linspace(-2.5, 2.5, 27)
     s = I.slice_map(pos, h, m, x, y, "xy", offset=0.2, kernel=kernel)
     X, Y = np.meshgrid(x, y, indexing="ij")
-    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), Y.ravel(), np.full(X.size, 0.2)], 1), kernel=kernel)
+    ref = I.interpolate_points(
+        pos, h, m, np.stack([X.ravel(), Y.ravel(), np.full(X.size, 0.2)], 1), kernel=kernel
+    )
     np.testing.assert_allclose(s, ref.reshape(X.shape), rtol=1e-12, atol=1e-14)
     e = I.slice_map(pos, h, m, x, y, "xz", offset=-0.1, kernel=kernel)  # edge-on: (x, z) at y = -0.1
-    ref = I.interpolate_points(pos, h, m, np.stack([X.ravel(), np.full(X.size, -0.1), Y.ravel()], 1),
-                               kernel=kernel)
+    ref = I.interpolate_points(
+        pos, h, m, np.stack([X.ravel(), np.full(X.size, -0.1), Y.ravel()], 1), kernel=kernel
+    )
     np.testing.assert_allclose(e, ref.reshape(X.shape), rtol=1e-12, atol=1e-14)
     c = I.column_map(pos, h, m, x, y, "xy", kernel=kernel)
     zf = np.linspace(-6, 6, 401)

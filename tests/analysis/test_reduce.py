@@ -232,10 +232,14 @@ def test_reduction_uses_the_kernel_of_the_run(tmp_path):
     from dustsph.driver import run
     from dustsph.io import write_snapshot
 
-    snap = setups.make("disc", ["N_gas=1500", "R_in_au=20", "r_acc_au=15", "H_over_R=0.1", "kernel=M6",
-                                "hfact=1.0", "seed=5"])
+    snap = setups.make(
+        "disc",
+        ["N_gas=1500", "R_in_au=20", "r_acc_au=15", "H_over_R=0.1", "kernel=M6", "hfact=1.0", "seed=5"],
+    )
     ic = write_snapshot(tmp_path / "ic.h5", snap)
-    final = run(ic, tmp_path / "run", duration=units.yr_to_code(20.0), dt_out=units.yr_to_code(20.0), echo=False)
+    final = run(
+        ic, tmp_path / "run", duration=units.yr_to_code(20.0), dt_out=units.yr_to_code(20.0), echo=False
+    )
     r = reduce_snapshots([final], nR=12, nz=9, nxy=24, nz_edge=10, nz_vprof=11, times="last")
     assert r.attrs["kernel"] == "M6" and "M6" in r.attrs["interpolation"]
     s = read_snapshot(final)

@@ -5,6 +5,7 @@ states are kept in DIR under names that hold the parameters and a hash of the du
 of the checks with unchanged code reuses them and any change of the code recomputes them. Without it every
 session recomputes.
 """
+
 import hashlib
 import os
 from pathlib import Path
@@ -16,9 +17,9 @@ import dustsph
 from dustsph import setups, units
 from dustsph.analysis.interpolate import _w_np
 from dustsph.dust import add_dust
-from dustsph.simulation import Simulation
 from dustsph.io import read_snapshot, write_snapshot
 from dustsph.particles import GAS
+from dustsph.simulation import Simulation
 
 ORBIT = 2 * np.pi  # one orbit at 100 au in code units (1000 yr)
 
@@ -54,10 +55,12 @@ def evolve(sim, duration):
 
 def relaxed_disc(settings: list[str]):
     """Snapshot of the gas disc ``settings`` (setup keys) after 8 orbits at 100 au."""
+
     def compute():
         snap = setups.make("disc", settings)
         sim = evolve(Simulation(snap), 8 * ORBIT)
         return sim.snapshot(snap.config)
+
     return _cached("relaxed_" + "_".join(s.replace("=", "") for s in settings), compute)
 
 
@@ -70,6 +73,7 @@ def dust_run(relaxed, tag: str, grain: str, duration: float):
     def compute():
         sim = evolve(Simulation(ic), duration)
         return sim.snapshot(ic.config)
+
     end = _cached(f"dust_{tag}_{grain}_{units.code_to_yr(duration):.0f}yr", compute)
     return initial, Simulation(end)
 
@@ -108,7 +112,12 @@ def single_grain_vertical(start, ids, duration, n_steps=4000):
     om = np.sqrt(start.phys.M_star / R**3)
     H = start.state.cs[d] / om
     z0 = p.pos[d, 2]
-    ts0 = start.c.s_code * start.c.rho_int / (start.state.rho_gas_at[d] * start.state.cs[d]) * np.exp(-0.5 * (z0 / H) ** 2)
+    ts0 = (
+        start.c.s_code
+        * start.c.rho_int
+        / (start.state.rho_gas_at[d] * start.state.cs[d])
+        * np.exp(-0.5 * (z0 / H) ** 2)
+    )
     z, v = settling_grain_stiff(z0, p.vel[d, 2], duration, ts0, H, om, n_steps)
     mu = 1.0 / (om * ts0 * np.exp(np.clip(0.5 * (z / H) ** 2, None, 700.0)))
     return z, v, mu, om

@@ -1,4 +1,5 @@
-"""Block time steps against the global step (issue 7) on a BF05 disc with dust: same IC (N_gas = N_dust = 8000,
+"""Block time steps against the global step (issue 7) on a BF05 disc with dust: same IC (N_gas = N_dust =
+8000,
 R_in = 5 au, H/R = 0.1 so that the outer disc is resolved, 1 mm grains added on top of the gas at t = 0), one
 orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mass per annulus) agree within
 5 % in every radial bin where the gas is resolved (median h < H), populated (>= 200 particles), and where the
@@ -25,6 +26,7 @@ not checked). (Before the criterion this case was an expected failure: its 63 au
 density, from dust neighbours only, follows the clumping of the 1 mm grains, and two global-step runs that
 differ only in the step size differ by 30-100 % in it inside 60 au.)
 """
+
 import numpy as np
 import pytest
 
@@ -36,8 +38,15 @@ pytestmark = pytest.mark.slow
 
 
 def _evolve(snap, mode, t_end, physics):
-    sim = Simulation(snap.__class__(snap.particles.copy(), config=snap.config, grain_size_cm=snap.grain_size_cm,
-                                    grain_density_gcc=snap.grain_density_gcc), {"time_stepping": mode, **physics})
+    sim = Simulation(
+        snap.__class__(
+            snap.particles.copy(),
+            config=snap.config,
+            grain_size_cm=snap.grain_size_cm,
+            grain_density_gcc=snap.grain_density_gcc,
+        ),
+        {"time_stepping": mode, **physics},
+    )
     while sim.time < t_end - 1e-12:
         sim.advance(min(sim.timestep(), t_end - sim.time))
     return sim
@@ -57,16 +66,18 @@ def _sigma(sim, edges):
     g = p.species == 0
     hH = p.h[g] / (sim.state.cs[g] / np.sqrt(sim.phys.M_star / R[g] ** 3))
     idx = np.digitize(R[g], edges) - 1
-    out["h_over_H"] = np.array([np.median(hH[idx == k]) if np.any(idx == k) else np.inf
-                                for k in range(len(edges) - 1)])
+    out["h_over_H"] = np.array(
+        [np.median(hH[idx == k]) if np.any(idx == k) else np.inf for k in range(len(edges) - 1)]
+    )
     return out
 
 
 @pytest.mark.parametrize("viscosity", ["bf05", "disc-default"])
 def test_block_steps_match_global_steps(viscosity):
     physics = {"av_beta": 0.0} if viscosity == "bf05" else {}
-    snap = add_dust(setups.make("disc", ["N_gas=8000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]),
-                    "1mm")
+    snap = add_dust(
+        setups.make("disc", ["N_gas=8000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]), "1mm"
+    )
     t_end = 2 * np.pi  # one orbit at 100 au
     glob = _evolve(snap, "global", t_end, physics)
     block = _evolve(snap, "block", t_end, physics)
@@ -86,8 +97,10 @@ def test_block_steps_match_global_steps(viscosity):
         noise = np.sqrt(np.mean(np.square(rel[name]), axis=0))
         ok = resolved & (sg[name][1] >= 200) & (noise < 0.025)
         dev = sb[name][0] / sg[name][0] - 1
-        print(f"{name}: Sigma block / global - 1 per bin {np.round(dev, 4)}; noise {np.round(noise, 4)}; "
-              f"checked {ok.astype(int)}")
+        print(
+            f"{name}: Sigma block / global - 1 per bin {np.round(dev, 4)}; noise {np.round(noise, 4)}; "
+            f"checked {ok.astype(int)}"
+        )
         assert ok.sum() >= 3  # the comparison covers the resolved outer disc
         assert np.all(np.abs(dev[ok]) < 0.05), (name, dev[ok])
     assert block.updates < glob.updates  # and block steps did less work
@@ -95,7 +108,11 @@ def test_block_steps_match_global_steps(viscosity):
 
 def _scaled(snap, f):
     """The same snapshot with every position scaled by f."""
-    s = snap.__class__(snap.particles.copy(), config=snap.config, grain_size_cm=snap.grain_size_cm,
-                       grain_density_gcc=snap.grain_density_gcc)
+    s = snap.__class__(
+        snap.particles.copy(),
+        config=snap.config,
+        grain_size_cm=snap.grain_size_cm,
+        grain_density_gcc=snap.grain_density_gcc,
+    )
     s.particles.pos *= f
     return s

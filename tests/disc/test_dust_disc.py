@@ -1,5 +1,6 @@
 """BF05 dust in the relaxed disc (issue 4; slow): dust injected on top of the gas of the relaxed discs of
-conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas particle), then gas + dust evolved.
+conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas particle), then gas + dust
+evolved.
 
 - 1 mm and 100 um, 400 yr after injection (BF05 Fig. 6), on the N_gas = 80 000 disc: the dust v_z against the
   Garaud et al. (2004) strong-drag velocity -Omega z / mu (BF05 eq. 22; mu = 1 / (Omega t_s), t_s Epstein with
@@ -20,14 +21,15 @@ conftest.py (1 % of the mass, grains of 1 g/cm^3, one dust particle per gas part
   radius x height where the disc is resolved (h < H) and the cell holds >= 200 gas particles (measured
   0.950-1.053 x 0.01 in 34 cells, the grains carried by gas particles: dustsph.attach).
 """
+
 import numpy as np
 import pytest
-
 from disc_states import ORBIT, dust_run, gas_velocity_at, single_grain_vertical
+
 from dustsph import units
 from dustsph.dust import add_dust
-from dustsph.simulation import Simulation
 from dustsph.particles import DUST, GAS
+from dustsph.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 
@@ -37,7 +39,9 @@ def _omega(sim, pos):
     return R, np.sqrt(sim.phys.M_star / R**3)
 
 
-MU_STRONG = 5  # where the isolated grains follow Garaud's -z/mu within 15 % in every bin of mu (3-5: 16-20 % off)
+MU_STRONG = (
+    5  # where the isolated grains follow Garaud's -z/mu within 15 % in every bin of mu (3-5: 16-20 % off)
+)
 
 
 def _fit(x, y):
@@ -46,7 +50,8 @@ def _fit(x, y):
 
 
 def _settling_sample(sim):
-    """The dust where the strong-drag comparison is made: mu > 1, resolved (h < H), 20-250 au. Returns the dust
+    """The dust where the strong-drag comparison is made: mu > 1, resolved (h < H), 20-250 au. Returns the
+    dust
     rows, Omega and mu there, Garaud's -Omega z / mu (BF05 22) and the dust v_z relative to the gas at the
     grain (SPH-interpolated)."""
     p = sim.p
@@ -61,27 +66,37 @@ def _settling_sample(sim):
     return d, om, mu, x, y
 
 
-@pytest.mark.parametrize("grain", [
-    pytest.param("1mm", marks=pytest.mark.xfail(
-        reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z 1.215); but "
-               "the same grains as isolated particles (z'' = -Omega^2 z - z' / t_s from their injected state, "
-               "test_vz_where_strong_drag_holds) give 1.636: 62 % of the fit's weight sits at 1 < mu < 2, where "
-               "the vertical motion is underdamped (Omega t_s > 1/2: no terminal velocity, the grains overshoot) "
-               "and Garaud's -z/mu does not apply 400 yr after injection. There the simulation gives 1.696 and "
-               "the isolated grains 1.900", strict=False)),
-    "100um",
-])
+@pytest.mark.parametrize(
+    "grain",
+    [
+        pytest.param(
+            "1mm",
+            marks=pytest.mark.xfail(
+                reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z "
+                "1.215); but the same grains as isolated particles (z'' = -Omega^2 z - z' / t_s from their "
+                "injected state, test_vz_where_strong_drag_holds) give 1.636: 62 % of the fit's weight sits "
+                "at 1 < mu < 2, where the vertical motion is underdamped (Omega t_s > 1/2: no terminal "
+                "velocity, the grains overshoot) and Garaud's -z/mu does not apply 400 yr after injection. "
+                "There the simulation gives 1.696 and the isolated grains 1.900",
+                strict=False,
+            ),
+        ),
+        "100um",
+    ],
+)
 def test_vz_follows_strong_drag_settling(relaxed_hires, grain):
     _, sim = dust_run(relaxed_hires, "hires", grain, units.yr_to_code(400.0))
     d, om, mu, x, y = _settling_sample(sim)
     R = np.hypot(sim.p.pos[d, 0], sim.p.pos[d, 1])
     v_gas = sim.p.vel[d, 2] - y
     slope = _fit(x, y)
-    print(f"{grain}: {len(d)} dust particles with mu > 1 and h < H at R = "
-          f"{units.code_to_au(R.min()):.0f}-{units.code_to_au(R.max()):.0f} au; slope of v_z - v_z,gas "
-          f"against -z/mu {slope:.3f} (correlation {np.corrcoef(x, y)[0, 1]:.3f}); of v_z alone "
-          f"{_fit(x, sim.p.vel[d, 2]):.3f}; rms gas v_z there "
-          f"{np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.state.cs[d] ** 2)):.3f} c_s")
+    print(
+        f"{grain}: {len(d)} dust particles with mu > 1 and h < H at R = "
+        f"{units.code_to_au(R.min()):.0f}-{units.code_to_au(R.max()):.0f} au; slope of v_z - v_z,gas "
+        f"against -z/mu {slope:.3f} (correlation {np.corrcoef(x, y)[0, 1]:.3f}); of v_z alone "
+        f"{_fit(x, sim.p.vel[d, 2]):.3f}; rms gas v_z there "
+        f"{np.sqrt(np.mean(v_gas**2)) / np.sqrt(np.mean(sim.state.cs[d] ** 2)):.3f} c_s"
+    )
     assert len(d) > 2000
     assert abs(slope - 1) < 0.25
 
@@ -114,9 +129,11 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
         s, s1 = (mu > a) & (mu <= b), (mu1 > a) & (mu1 <= b)
         if s.sum() >= 50 and s1.sum() >= 50:
             bins.append(f"{a}-{b}: {_fit(x[s], y[s]):.3f} / {_fit(x1[s1], v1[s1]):.3f}")
-    print(f"{grain}: slope against -z/mu, simulation / isolated grains: mu > 1 {got_all:.3f} / {ref_all:.3f}; "
-          f"mu >= {MU_STRONG} {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu "
-          + ", ".join(bins))
+    print(
+        f"{grain}: slope against -z/mu, simulation / isolated grains: mu > 1 {got_all:.3f} / {ref_all:.3f}; "
+        f"mu >= {MU_STRONG} {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu "
+        + ", ".join(bins)
+    )
     assert strong.sum() > 2000 and strong1.sum() > 2000
     assert abs(ref - 1) < 0.15
     assert abs(got - 1) < 0.25
@@ -137,8 +154,11 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
     R0m = np.array([R0[i] for i in p.ids[d].tolist()])
     rel = np.abs(R1 - R0m) / R0m
     lost = sim.snap.accreted_count[DUST] + sim.snap.escaped_count[DUST]
-    print(f"10 m after 8 orbits: median |dR|/R {np.median(rel):.4f}, 90th percentile {np.quantile(rel, 0.9):.4f}, "
-          f"dust lost {lost} of {d0.sum()}")
+    print(
+        f"10 m after 8 orbits: median |dR|/R {np.median(rel):.4f}, "
+        f"90th percentile {np.quantile(rel, 0.9):.4f}, "
+        f"dust lost {lost} of {d0.sum()}"
+    )
     assert np.median(rel) < 0.03
     assert lost < 0.01 * d0.sum()
 

@@ -1,4 +1,5 @@
 """Snapshots for the interoperability, summary and documentation tests (small discs, no long simulation)."""
+
 from __future__ import annotations
 
 import os
@@ -56,7 +57,11 @@ def tiny_study(tmp_path_factory):
     given = os.environ.get("DUSTSPH_TINY_STUDY")
     if given:
         res = Path(given)
-        return {"results": res, "rundir": res / "dust" / "1mm" / "snapshots", "netcdf": res / "reduce" / "1mm.nc"}
+        return {
+            "results": res,
+            "rundir": res / "dust" / "1mm" / "snapshots",
+            "netcdf": res / "reduce" / "1mm.nc",
+        }
     from dustsph.analysis.reduce import reduce_snapshots, write_netcdf
     from dustsph.driver import run
     from dustsph.units import parse_time

@@ -1,4 +1,5 @@
 """The documentation: the generated configuration reference agrees with its sources; the example runs."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -26,8 +27,10 @@ def test_configuration_reference_matches_schema_and_code():
     assert gen.SCHEMA.is_file(), f"{gen.SCHEMA} is missing"
     fresh = gen.render(gen.SCHEMA)
     current = (DOCS / "configuration.md").read_text()
-    assert current == fresh, ("docs/configuration.md is out of date with workflow/schemas/config.schema.yaml "
-                              "or dustsph's parameter tables: run `python docs/make_config_reference.py`")
+    assert current == fresh, (
+        "docs/configuration.md is out of date with workflow/schemas/config.schema.yaml "
+        "or dustsph's parameter tables: run `python docs/make_config_reference.py`"
+    )
 
 
 def test_every_schema_key_and_physics_parameter_is_documented():
@@ -88,7 +91,8 @@ properties:
 
 
 def test_generator_on_a_small_schema():
-    """The JSON-schema conventions: nested objects, $ref with overriding defaults, enum, ranges, oneOf, arrays."""
+    """The JSON-schema conventions: nested objects, $ref with overriding defaults, enum, ranges, oneOf,
+    arrays."""
     gen = _generator()
     schema = yaml.safe_load(FIXTURE)
     rows = {r[0]: r[1:] for r in gen.walk(schema, schema)}
@@ -115,8 +119,20 @@ def test_formats_page_lists_every_netcdf_variable_and_snapshot_dataset():
     text = (DOCS / "formats.md").read_text()
     for name in [*VARIABLES, *THEORY_VARIABLES, *COORDS]:
         assert f"`{name}`" in text, f"netCDF variable {name} is not described in docs/formats.md"
-    for name in ("position", "velocity", "mass", "smoothing_length", "density", "id", "grain_size_cm",
-                 "accreted_mass", "escaped_count", "initial_mass", "config", "schema_version"):
+    for name in (
+        "position",
+        "velocity",
+        "mass",
+        "smoothing_length",
+        "density",
+        "id",
+        "grain_size_cm",
+        "accreted_mass",
+        "escaped_count",
+        "initial_mass",
+        "config",
+        "schema_version",
+    ):
         assert f"`{name}`" in text, name
 
 

@@ -1,4 +1,5 @@
 """sarracen stays optional: dustsph imports and runs without it, and says how to get it when it is needed."""
+
 from __future__ import annotations
 
 import subprocess

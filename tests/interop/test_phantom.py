@@ -4,6 +4,7 @@ Runs without Phantom: Phantom's G check is reproduced from its source (units.f90
 itself wrote are small files in tests/interop/data/phantom (README there).
 tests/interop/test_phantom_binary.py runs a real Phantom binary when one is on PATH.
 """
+
 from __future__ import annotations
 
 import math
@@ -31,8 +32,18 @@ DATA = Path(__file__).resolve().parent / "data" / "phantom"
 H_RTOL = 1.2e-7  # h goes through real*4 (float32 rounding 2^-24 ~ 6e-8)
 CONV_RTOL = 1e-15  # a value through one unit conversion and back (cm -> code -> cm; polyk = 2/3 RK2 -> cs0)
 AU_PHANTOM_CM, SOLARM_PHANTOM_G = 1.496e13, 1.9891e33  # Phantom physcon.f90: au, solarm
-PHYSICS_KEYS = ("eos", "q", "R0", "gravity", "M_star", "r_acc", "zeta", "r_escape", "drag_mode",
-                "backreaction")
+PHYSICS_KEYS = (
+    "eos",
+    "q",
+    "R0",
+    "gravity",
+    "M_star",
+    "r_acc",
+    "zeta",
+    "r_escape",
+    "drag_mode",
+    "backreaction",
+)
 
 
 def by_id(snap):
@@ -44,16 +55,30 @@ def by_id(snap):
 def write_dump(path, data: dict, header: dict, sinks: dict | None = None) -> Path:
     """A Phantom dump from columns and a header, with sarracen's writer (as the export does)."""
     sdf = sarracen.SarracenDataFrame({k: np.asarray(v) for k, v in data.items()}, params=header)
-    sink = None if sinks is None else sarracen.SarracenDataFrame(
-        {k: np.asarray(v, dtype=np.float64) for k, v in sinks.items()}, params={})
+    sink = (
+        None
+        if sinks is None
+        else sarracen.SarracenDataFrame(
+            {k: np.asarray(v, dtype=np.float64) for k, v in sinks.items()}, params={}
+        )
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         sarracen.write_phantom(str(path), sdf, sink)
     return Path(path)
 
 
-def phantom_units_dump(snap, path, *, sink_at=(0.0, 0.0, 0.0), sink_vel=(0.0, 0.0, 0.0), n_sinks=1,
-                       header_changes=None, itype_changes=None, h_changes=None):
+def phantom_units_dump(
+    snap,
+    path,
+    *,
+    sink_at=(0.0, 0.0, 0.0),
+    sink_vel=(0.0, 0.0, 0.0),
+    n_sinks=1,
+    header_changes=None,
+    itype_changes=None,
+    h_changes=None,
+):
     """``snap`` as Phantom would hold it in its own disc units: au and M_sun of Phantom's physcon.f90, G = 1
     with Phantom's gg, the star a sink (moved to ``sink_at`` with ``sink_vel``, dustsph code units)."""
     lr = AU_PHANTOM_CM / units.UDIST_CM  # Phantom length unit in dustsph code lengths
@@ -61,38 +86,68 @@ def phantom_units_dump(snap, path, *, sink_at=(0.0, 0.0, 0.0), sink_vel=(0.0, 0.
     vr = math.sqrt(mr / lr)  # from G = 1 in both codes
     utime = math.sqrt(AU_PHANTOM_CM**3 / (phantom.GG_PHANTOM_CGS * SOLARM_PHANTOM_G))
     hdr = phantom_header(snap, star="sink")
-    hdr.update({"udist": np.float64(AU_PHANTOM_CM), "umass": np.float64(SOLARM_PHANTOM_G),
-                "utime": np.float64(utime), "time": np.float64(snap.time / math.sqrt(lr**3 / mr))})
+    hdr.update(
+        {
+            "udist": np.float64(AU_PHANTOM_CM),
+            "umass": np.float64(SOLARM_PHANTOM_G),
+            "utime": np.float64(utime),
+            "time": np.float64(snap.time / math.sqrt(lr**3 / mr)),
+        }
+    )
     for k in ("massoftype", "massoftype_7"):
         hdr[k] = np.float64(hdr[k] / mr)
     q = float(hdr["qfacdisc"])
     hdr["RK2"] = np.float64(hdr["RK2"] / vr**2 * lr ** (-2 * q))  # c_s^2 = polyk r^-2q in Phantom's units
     hdr["grainsize"] = np.float64(snap.grain_size_cm / AU_PHANTOM_CM)
     hdr["graindens"] = np.float64(snap.grain_density_gcc * AU_PHANTOM_CM**3 / SOLARM_PHANTOM_G)
-    for k in ("maccr_gas", "maccr_dust", "mesc_gas", "mesc_dust", "naccr_gas", "naccr_dust", "nesc_gas",
-              "nesc_dust"):
+    for k in (
+        "maccr_gas",
+        "maccr_dust",
+        "mesc_gas",
+        "mesc_dust",
+        "naccr_gas",
+        "naccr_dust",
+        "nesc_gas",
+        "nesc_dust",
+    ):
         del hdr[k]  # a dump Phantom wrote has no dustsph records
     hdr["nptmass"] = np.int32(n_sinks)
     hdr.update(header_changes or {})
     p = snap.particles
     order = np.argsort(p.species, kind="stable")
     off, voff = np.asarray(sink_at), np.asarray(sink_vel)
-    data = {"x": (p.pos[order, 0] + off[0]) / lr, "y": (p.pos[order, 1] + off[1]) / lr,
-            "z": (p.pos[order, 2] + off[2]) / lr, "vx": (p.vel[order, 0] + voff[0]) / vr,
-            "vy": (p.vel[order, 1] + voff[1]) / vr, "vz": (p.vel[order, 2] + voff[2]) / vr,
-            "h": (p.h[order] / lr).astype(np.float32), "iorig": p.ids[order] + 1,
-            "itype": np.where(p.species[order] == GAS, 1, 7).astype(np.int8)}
+    data = {
+        "x": (p.pos[order, 0] + off[0]) / lr,
+        "y": (p.pos[order, 1] + off[1]) / lr,
+        "z": (p.pos[order, 2] + off[2]) / lr,
+        "vx": (p.vel[order, 0] + voff[0]) / vr,
+        "vy": (p.vel[order, 1] + voff[1]) / vr,
+        "vz": (p.vel[order, 2] + voff[2]) / vr,
+        "h": (p.h[order] / lr).astype(np.float32),
+        "iorig": p.ids[order] + 1,
+        "itype": np.where(p.species[order] == GAS, 1, 7).astype(np.int8),
+    }
     for i, t in (itype_changes or {}).items():
         data["itype"][i] = t
     for i, h in (h_changes or {}).items():
         data["h"][i] = h
     phys = snap.config["physics"]
-    sinks = {"x": [(off[0]) / lr] * n_sinks, "y": [off[1] / lr] * n_sinks, "z": [off[2] / lr] * n_sinks,
-             "m": [phys["M_star"] / mr] * n_sinks, "h": [phys["r_acc"] / lr] * n_sinks,
-             "hsoft": [0.0] * n_sinks,
-             "maccreted": [0.0] * n_sinks, "spinx": [0.0] * n_sinks, "spiny": [0.0] * n_sinks,
-             "spinz": [0.0] * n_sinks, "tlast": [0.0] * n_sinks, "vx": [voff[0] / vr] * n_sinks,
-             "vy": [voff[1] / vr] * n_sinks, "vz": [voff[2] / vr] * n_sinks}
+    sinks = {
+        "x": [(off[0]) / lr] * n_sinks,
+        "y": [off[1] / lr] * n_sinks,
+        "z": [off[2] / lr] * n_sinks,
+        "m": [phys["M_star"] / mr] * n_sinks,
+        "h": [phys["r_acc"] / lr] * n_sinks,
+        "hsoft": [0.0] * n_sinks,
+        "maccreted": [0.0] * n_sinks,
+        "spinx": [0.0] * n_sinks,
+        "spiny": [0.0] * n_sinks,
+        "spinz": [0.0] * n_sinks,
+        "tlast": [0.0] * n_sinks,
+        "vx": [voff[0] / vr] * n_sinks,
+        "vy": [voff[1] / vr] * n_sinks,
+        "vz": [voff[2] / vr] * n_sinks,
+    }
     return write_dump(path, data, hdr, sinks if n_sinks else None)
 
 
@@ -213,8 +268,9 @@ def test_import_phantoms_own_disc():
     assert (p.count(GAS), p.count(DUST)) == (200, 200)
     assert phys["M_star"] == pytest.approx(SOLARM_PHANTOM_G / units.MSUN_G, rel=1e-14)  # 1.000347
     assert setup["r_acc_au"] == pytest.approx(8.0 * AU_PHANTOM_CM / units.AU_CM, rel=1e-14)
-    assert snap.time == pytest.approx(1.0 * math.sqrt((AU_PHANTOM_CM / units.UDIST_CM) ** 3
-                                                      / (SOLARM_PHANTOM_G / units.UMASS_G)), rel=1e-14)
+    assert snap.time == pytest.approx(
+        1.0 * math.sqrt((AU_PHANTOM_CM / units.UDIST_CM) ** 3 / (SOLARM_PHANTOM_G / units.UMASS_G)), rel=1e-14
+    )
     assert setup["H_over_R"] == pytest.approx(0.05, rel=1e-5)  # disc.setup: H_R = 0.05 at R_ref = 100 au
     assert phys["eos"] == "power-law" and phys["q"] == 0.375 and phys["gravity"]
     assert snap.grain_size_cm == pytest.approx(0.1, rel=1e-12)
@@ -332,13 +388,19 @@ def test_bad_dumps_are_refused_in_one_line(snap1mm, tmp_path, capsys):
     cases = {
         "two_sinks": ({"n_sinks": 2}, "2 sink particles"),
         "boundary": ({"itype_changes": {0: 3}}, "3 (boundary)"),
-        "two_dust": ({"itype_changes": {n_gas: 8}, "header_changes": {"ntypes": np.int32(10)}},
-                     "2 dust species"),
+        "two_dust": (
+            {"itype_changes": {n_gas: 8}, "header_changes": {"ntypes": np.int32(10)}},
+            "2 dust species",
+        ),
         "adiabatic": ({"header_changes": {"ieos": np.int32(2)}}, "ieos = 2"),
-        "corotating": ({"n_sinks": 0, "header_changes": {"iexternalforce": np.int32(2)}},
-                       "iexternalforce = 2"),
-        "small": ({"header_changes": {"file_identifier": "ST:Phantom small dump"}},
-                  "not a full Phantom dump"),
+        "corotating": (
+            {"n_sinks": 0, "header_changes": {"iexternalforce": np.int32(2)}},
+            "iexternalforce = 2",
+        ),
+        "small": (
+            {"header_changes": {"file_identifier": "ST:Phantom small dump"}},
+            "not a full Phantom dump",
+        ),
     }
     for name, (kw, msg) in cases.items():
         dump = phantom_units_dump(snap1mm, tmp_path / f"{name}_00000", **kw)

@@ -6,6 +6,7 @@ fixtures' 1 mm snapshot (2000 gas + 2000 dust particles, R_in = 10 au, t = 1.25,
 runs 0.002 code units (~0.3 yr; the innermost orbit takes ~30 yr), so the particles move by v dt on their
 orbits: what comes back must be the same particles, masses, grains and star, a little further along.
 """
+
 from __future__ import annotations
 
 import os
@@ -23,8 +24,10 @@ from dustsph.phantom import read_dump
 
 PHANTOM = shutil.which("phantom")
 pytestmark = pytest.mark.skipif(
-    PHANTOM is None, reason="phantom is not on PATH: build Phantom's dusty-disc set-up (make "
-    "SETUP=dustydisc, docs/phantom.md) and put its bin/ on PATH to run this test")
+    PHANTOM is None,
+    reason="phantom is not on PATH: build Phantom's dusty-disc set-up (make "
+    "SETUP=dustydisc, docs/phantom.md) and put its bin/ on PATH to run this test",
+)
 pytest.importorskip("sarracen", reason="sarracen writes and reads the dumps: pip install 'dustsph[interop]'")
 
 DT = 0.002  # Phantom's run [code units, the same number in both codes]
@@ -37,8 +40,16 @@ V_MAX, V_MEDIAN = 0.25, 1e-3
 
 def run_phantom(workdir, infile):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}  # a shared 2-core machine
-    proc = subprocess.run([PHANTOM, infile], cwd=workdir, env=env, text=True, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, timeout=600, check=False)
+    proc = subprocess.run(
+        [PHANTOM, infile],
+        cwd=workdir,
+        env=env,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        timeout=600,
+        check=False,
+    )
     return proc.returncode, proc.stdout
 
 
@@ -56,8 +67,15 @@ def test_phantom_continues_an_export(snapshots, tmp_path, star):
     rc, log = run_phantom(tmp_path, "disc.in")
     (tmp_path / "phantom.log").write_text(log)
     assert rc == 0, log[-3000:]
-    for bad in ("assumes G=1", "G /= 1", "forcing code units", "FATAL", "ERROR", "incomplete",
-                "unknown variable"):
+    for bad in (
+        "assumes G=1",
+        "G /= 1",
+        "forcing code units",
+        "FATAL",
+        "ERROR",
+        "incomplete",
+        "unknown variable",
+    ):
         assert bad not in log, (bad, log[-3000:])
     assert not re.search(r"sink particle \w+ not found", log)  # every sink property Phantom 2026 reads
     # Phantom's own account of what it read: code units, G, grains
@@ -88,9 +106,11 @@ def test_phantom_continues_an_export(snapshots, tmp_path, star):
     dx = np.linalg.norm(b["pos"] - (x0 + v0 * DT - 0.5 * x0 / r3 * DT**2), axis=1) / vdt
     dv = np.linalg.norm(b["vel"] - (v0 - x0 / r3 * DT), axis=1) / np.linalg.norm(v0, axis=1)
     moved = np.linalg.norm(b["pos"] - x0, axis=1) / vdt
-    print(f"star {star}: |x - ballistic| / (v dt) max {dx.max():.3g} median {np.median(dx):.3g}; "
-          f"|v - ballistic| / v max {dv.max():.3g} median {np.median(dv):.3g}; moved / (v dt) median "
-          f"{np.median(moved):.8f}")
+    print(
+        f"star {star}: |x - ballistic| / (v dt) max {dx.max():.3g} median {np.median(dx):.3g}; "
+        f"|v - ballistic| / v max {dv.max():.3g} median {np.median(dv):.3g}; moved / (v dt) median "
+        f"{np.median(moved):.8f}"
+    )
     assert np.median(moved) == pytest.approx(1.0, abs=1e-3)  # along their orbits, by v dt
     assert dx.max() < X_MAX and np.median(dx) < X_MEDIAN
     assert dv.max() < V_MAX and np.median(dv) < V_MEDIAN

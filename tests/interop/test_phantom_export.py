@@ -1,4 +1,6 @@
-"""Phantom dumps: written with sarracen's writer, read back by sarracen.read_phantom (and SPLASH, if installed)."""
+"""Phantom dumps: written with sarracen's writer, read back by sarracen.read_phantom (and SPLASH, if
+installed)."""
+
 from __future__ import annotations
 
 import shutil
@@ -7,7 +9,8 @@ import subprocess
 import numpy as np
 import pytest
 
-try:  # pytest.importorskip, also for a sarracen that is installed but cannot import (e.g. without scikit-learn)
+# pytest.importorskip, also for a sarracen that is installed but cannot import (e.g. without scikit-learn)
+try:
     import sarracen
 except ImportError as e:
     pytest.skip(f"sarracen is not importable ({e}); pip install 'dustsph[interop]'", allow_module_level=True)
@@ -60,7 +63,9 @@ def test_round_trip_keeps_particles(snapshots, dump):
     p = snap.particles
     assert len(sdf) == p.n
     for code, itype in ((GAS, IGAS), (DUST, IDUST)):
-        np.testing.assert_array_equal(sdf.loc[sdf.itype == itype, "mass"].unique(), np.unique(p.mass[p.species == code]))
+        np.testing.assert_array_equal(
+            sdf.loc[sdf.itype == itype, "mass"].unique(), np.unique(p.mass[p.species == code])
+        )
 
 
 def test_header_units_grains_and_records(snapshots, dump):
@@ -75,7 +80,9 @@ def test_header_units_grains_and_records(snapshots, dump):
     assert prm["ndustlarge"] == 1 and prm["ndustsmall"] == 0 and prm["idust"] == IDUST
     # grain size and density in code units, as Phantom stores them
     assert prm["grainsize"] * prm["udist"] == pytest.approx(snap.grain_size_cm, rel=1e-14)
-    assert prm["graindens"] * prm["umass"] / prm["udist"] ** 3 == pytest.approx(snap.grain_density_gcc, rel=1e-14)
+    assert prm["graindens"] * prm["umass"] / prm["udist"] ** 3 == pytest.approx(
+        snap.grain_density_gcc, rel=1e-14
+    )
     phys = snap.config["physics"]
     assert prm["hfact"] == phys["hfact"] and prm["alpha"] == phys["zeta"]
     assert prm["ieos"] == 3 and prm["qfacdisc"] == phys["q"]
@@ -136,8 +143,15 @@ def test_splash_reads_the_dump(snapshots, dump, tmp_path):
     """SPLASH's own Phantom reader: the right particle types and the positions in its units."""
     local = tmp_path / dump.name
     shutil.copy(dump, local)
-    proc = subprocess.run(["splash", "to", "ascii", local.name, "-f", "phantom"], cwd=tmp_path, text=True,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120, check=False)
+    proc = subprocess.run(
+        ["splash", "to", "ascii", local.name, "-f", "phantom"],
+        cwd=tmp_path,
+        text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        timeout=120,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:]
     assert "ERROR" not in proc.stdout, proc.stdout[-2000:]
     assert "n(gas) = 2000" in proc.stdout and "mm dust) = 2000" in proc.stdout
@@ -152,4 +166,6 @@ def test_splash_reads_the_dump(snapshots, dump, tmp_path):
     order = np.argsort(p.species, kind="stable")  # gas first, then dust, as in the dump
     assert data.shape[0] == p.n
     np.testing.assert_allclose(data[:, 0] / units_x, p.pos[order, 0], rtol=1e-12)
-    np.testing.assert_array_equal(data[:, -1], np.where(p.species[order] == GAS, 1, 8))  # splash's type 8: dust 1
+    np.testing.assert_array_equal(
+        data[:, -1], np.where(p.species[order] == GAS, 1, 8)
+    )  # splash's type 8: dust 1

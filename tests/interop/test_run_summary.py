@@ -1,4 +1,6 @@
-"""dustsph.summary: Stokes numbers, mu = 1 radius, accretion/escape, resolution and alpha_SS per grain size."""
+"""dustsph.summary: Stokes numbers, mu = 1 radius, accretion/escape, resolution and alpha_SS per grain
+size."""
+
 from __future__ import annotations
 
 import json
@@ -30,12 +32,15 @@ def brute_force_stokes(snap):
     pd, pg = p.pos[d], p.pos[g]
     rho = np.zeros(d.sum())
     for i0 in range(0, len(pd), 500):
-        r = np.linalg.norm(pd[i0:i0 + 500, None, :] - pg[None, :, :], axis=2)
-        rho[i0:i0 + 500] = (p.mass[g][None, :] * _w_m4(r, p.h[d][i0:i0 + 500, None])).sum(axis=1)
+        r = np.linalg.norm(pd[i0 : i0 + 500, None, :] - pg[None, :, :], axis=2)
+        rho[i0 : i0 + 500] = (p.mass[g][None, :] * _w_m4(r, p.h[d][i0 : i0 + 500, None])).sum(axis=1)
     phys = snap.config["physics"]
     R = np.hypot(pd[:, 0], pd[:, 1])
-    ts = units.cm_to_code(snap.grain_size_cm) * units.gcc_to_code(snap.grain_density_gcc) / (
-        rho * sound_speed(pd, phys))
+    ts = (
+        units.cm_to_code(snap.grain_size_cm)
+        * units.gcc_to_code(snap.grain_density_gcc)
+        / (rho * sound_speed(pd, phys))
+    )
     return np.sqrt(phys["M_star"] / R**3) * ts
 
 

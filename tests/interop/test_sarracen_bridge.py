@@ -1,4 +1,5 @@
 """to_sarracen: gas and dust SarracenDataFrames on which sarracen's own analysis runs."""
+
 from __future__ import annotations
 
 import itertools
@@ -6,7 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-try:  # pytest.importorskip, also for a sarracen that is installed but cannot import (e.g. without scikit-learn)
+# pytest.importorskip, also for a sarracen that is installed but cannot import (e.g. without scikit-learn)
+try:
     import sarracen
 except ImportError as e:
     pytest.skip(f"sarracen is not importable ({e}); pip install 'dustsph[interop]'", allow_module_level=True)
@@ -20,7 +22,8 @@ from dustsph.io import read_snapshot
 from dustsph.particles import DUST, GAS
 from dustsph.summary import sph_densities
 
-# ring surface densities: particle counting in rings (sarracen) against the ring average of the kernel-smoothed
+# ring surface densities: particle counting in rings (sarracen) against the ring average of the
+# kernel-smoothed
 # column density (dustsph); 2000 particles, ~200 per ring: Poisson noise ~7 %, kernel smoothing ~2 %
 SIGMA_RTOL_RING = 0.12
 SIGMA_RTOL_TOTAL = 0.02
@@ -82,7 +85,9 @@ def test_sarracen_surface_density_matches_dustsph(frames):
     Rf = np.geomspace(R_IN, R_OUT, 1201)
     for sdf in frames:
         sig_s = sarracen.disc.surface_density(sdf, r_in=R_IN, r_out=R_OUT, bins=N_RINGS, log=True)
-        col, _ = azimuthal_column(sdf[["x", "y", "z"]].to_numpy(), sdf["h"].to_numpy(), sdf["m"].to_numpy(), Rf)
+        col, _ = azimuthal_column(
+            sdf[["x", "y", "z"]].to_numpy(), sdf["h"].to_numpy(), sdf["m"].to_numpy(), Rf
+        )
         ring_mass = []
         for a, b in itertools.pairwise(edges):
             s = (Rf >= a) & (Rf <= b)
@@ -98,8 +103,9 @@ def test_sarracen_azimuthal_average_runs(frames):
         sdf = sdf.copy()
         R = np.hypot(sdf["x"], sdf["y"])
         sdf["vphi_over_vk"] = (sdf["x"] * sdf["vy"] - sdf["y"] * sdf["vx"]) / R * np.sqrt(R)
-        prof, mid = sarracen.disc.azimuthal_average(sdf, "vphi_over_vk", r_in=R_IN, r_out=R_OUT, bins=N_RINGS,
-                                                    log=True, retbins=True)
+        prof, mid = sarracen.disc.azimuthal_average(
+            sdf, "vphi_over_vk", r_in=R_IN, r_out=R_OUT, bins=N_RINGS, log=True, retbins=True
+        )
         np.testing.assert_allclose(prof, 1.0, rtol=1e-12)
         assert np.all((mid > R_IN) & (mid < R_OUT))
 
@@ -111,8 +117,17 @@ def test_sarracen_render_runs(frames):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ax = sarracen.render(frames.dust, "rho", x="x", y="z", xsec=0.0, x_pixels=24, y_pixels=12,
-                         xlim=(-2.0, 2.0), ylim=(-0.5, 0.5))
+    ax = sarracen.render(
+        frames.dust,
+        "rho",
+        x="x",
+        y="z",
+        xsec=0.0,
+        x_pixels=24,
+        y_pixels=12,
+        xlim=(-2.0, 2.0),
+        ylim=(-0.5, 0.5),
+    )
     img = np.asarray(ax.images[0].get_array())
     assert img.shape == (12, 24) and np.all(np.isfinite(img)) and img.max() > 0
     plt.close(ax.figure)

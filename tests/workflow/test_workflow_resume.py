@@ -1,6 +1,7 @@
 """Resumable runs: a dust run killed with SIGKILL mid-way continues from its last snapshot after
 `snakemake --rerun-incomplete`, without redoing the relaxation, and ends in the same final state as an
 uninterrupted run."""
+
 from __future__ import annotations
 
 import os
@@ -12,7 +13,6 @@ import time
 import h5py
 import numpy as np
 import psutil
-
 from workflow_helpers import TINY, run_snakemake, snakemake_cmd
 
 # one grain size, a run long enough (30 snapshots) to be killed in the middle
@@ -58,8 +58,13 @@ def test_kill_and_resume(workdir):
     relaxed = workdir / "results" / "gas" / "relaxed.h5"
     relaxed_mtime = relaxed.stat().st_mtime_ns
 
-    proc = subprocess.Popen(snakemake_cmd(TARGET, "--cores", "1", "--configfile", TINY, cfg), cwd=workdir,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        snakemake_cmd(TARGET, "--cores", "1", "--configfile", TINY, cfg),
+        cwd=workdir,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     try:
         deadline = time.time() + 300
         snaps = []
@@ -80,8 +85,9 @@ def test_kill_and_resume(workdir):
 
     # the killed Snakemake left its lock behind: unlock, then rerun the incomplete job
     run_snakemake(workdir, "--unlock", "--configfile", TINY, cfg)
-    out = run_snakemake(workdir, TARGET, "--cores", "1", "--rerun-incomplete",
-                        "--configfile", TINY, cfg).stdout
+    out = run_snakemake(
+        workdir, TARGET, "--cores", "1", "--rerun-incomplete", "--configfile", TINY, cfg
+    ).stdout
     assert "rule evolve_dust" in out
     assert "rule relax_gas" not in out and "rule setup_gas" not in out and "rule add_dust" not in out
     assert relaxed.stat().st_mtime_ns == relaxed_mtime, "the relaxation was redone"
@@ -97,8 +103,24 @@ def test_kill_and_resume(workdir):
     # an uninterrupted run of the same initial conditions ends in the identical state
     ref = workdir / "reference"
     env = dict(os.environ, NUMBA_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "dustsph.cli", "run", "results/dust/1mm/ic.h5", "--duration", "3000yr",
-           "--dt-out", "100yr", "--drag", "implicit", "--backreaction", "off", "--quiet", "-o", str(ref)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "dustsph.cli",
+        "run",
+        "results/dust/1mm/ic.h5",
+        "--duration",
+        "3000yr",
+        "--dt-out",
+        "100yr",
+        "--drag",
+        "implicit",
+        "--backreaction",
+        "off",
+        "--quiet",
+        "-o",
+        str(ref),
+    ]
     done = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     a = _state(workdir / TARGET)

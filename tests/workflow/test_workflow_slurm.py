@@ -9,6 +9,7 @@ installs them); without them it is skipped with the reason. SLURM's client tools
 writes that file, marked as its own, and removes it afterwards; it never replaces a slurm.conf it did not
 write.
 """
+
 from __future__ import annotations
 
 import os
@@ -21,7 +22,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from workflow_helpers import REPO, TINY, job_counts, run_snakemake
 
 CONF = Path("/etc/slurm/slurm.conf")
@@ -34,8 +34,10 @@ def _missing() -> str | None:
         return "the real-SLURM test starts slurmctld/slurmd and must run as root"
     miss = [b for b in BINARIES if not (shutil.which(b) or Path("/usr/sbin", b).exists())]
     if miss:
-        return (f"SLURM/munge not installed (missing {', '.join(miss)}); install the Debian packages "
-                "slurm-wlm and munge (.ci/run does) to run the real-SLURM test")
+        return (
+            f"SLURM/munge not installed (missing {', '.join(miss)}); install the Debian packages "
+            "slurm-wlm and munge (.ci/run does) to run the real-SLURM test"
+        )
     try:
         pwd.getpwnam("munge")
     except KeyError:
@@ -169,20 +171,46 @@ PartitionName=debug Nodes={host} Default=YES MaxTime=INFINITE State=UP
 def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
     """Every job of the tiny study goes through sbatch (status from squeue, no accounting database)."""
     proc = run_snakemake(
-        workdir, "--workflow-profile", REPO / "workflow" / "profiles" / "slurm",
-        "--configfile", TINY,
-        "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks", "2",
-        "--slurm-no-account", "--default-resources", f"slurm_partition={slurm_cluster['partition']}",
-        "mem_mb=1000", "runtime=10", "--jobs", "2", "--latency-wait", "10", "--retries", "0",
-        check=False, timeout=900)
+        workdir,
+        "--workflow-profile",
+        REPO / "workflow" / "profiles" / "slurm",
+        "--configfile",
+        TINY,
+        "--slurm-status-command",
+        "squeue",
+        "--slurm-init-seconds-before-status-checks",
+        "2",
+        "--slurm-no-account",
+        "--default-resources",
+        f"slurm_partition={slurm_cluster['partition']}",
+        "mem_mb=1000",
+        "runtime=10",
+        "--jobs",
+        "2",
+        "--latency-wait",
+        "10",
+        "--retries",
+        "0",
+        check=False,
+        timeout=900,
+    )
     if proc.returncode != 0:
-        logs = "\n".join(f"== {p}\n{p.read_text()[-3000:]}" for p in
-                         sorted(workdir.glob(".snakemake/slurm_logs/**/*.log")))
+        logs = "\n".join(
+            f"== {p}\n{p.read_text()[-3000:]}" for p in sorted(workdir.glob(".snakemake/slurm_logs/**/*.log"))
+        )
         raise AssertionError(f"SLURM run failed:\n{proc.stdout[-6000:]}\n{logs}")
     out = proc.stdout
-    assert job_counts(out) == {"setup_gas": 1, "relax_gas": 1, "add_dust": 2, "evolve_dust": 2,
-                               "reduce_dust": 2, "plot_figures": 1, "summarise_runs": 1, "write_config": 1,
-                               "all": 1}
+    assert job_counts(out) == {
+        "setup_gas": 1,
+        "relax_gas": 1,
+        "add_dust": 2,
+        "evolve_dust": 2,
+        "reduce_dust": 2,
+        "plot_figures": 1,
+        "summarise_runs": 1,
+        "write_config": 1,
+        "all": 1,
+    }
     submitted = out.count("has been submitted with SLURM jobid")
     assert submitted == 10, out[-4000:]  # all but the local rules all and write_config
     assert (workdir / "results" / "figures" / "fig6_vz_contours.png").is_file()

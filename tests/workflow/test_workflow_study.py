@@ -1,4 +1,5 @@
 """The Snakemake study: DAG shape, config validation, lint, the tiny study end to end (report, provenance)."""
+
 from __future__ import annotations
 
 import base64
@@ -7,16 +8,31 @@ import re
 
 import h5py
 import pytest
-
 from workflow_helpers import REPO, TINY, job_counts, run_snakemake
 
-FIGURES = ["fig1_faceon", "fig2_edgeon", "fig3_mu_contours", "fig4_dust_to_gas", "fig5_vertical_profiles",
-           "fig6_vz_contours", "fig7_radial_drift"]
+FIGURES = [
+    "fig1_faceon",
+    "fig2_edgeon",
+    "fig3_mu_contours",
+    "fig4_dust_to_gas",
+    "fig5_vertical_profiles",
+    "fig6_vz_contours",
+    "fig7_radial_drift",
+]
 
 
 def expected_counts(n_sizes: int) -> dict[str, int]:
-    return {"setup_gas": 1, "relax_gas": 1, "add_dust": n_sizes, "evolve_dust": n_sizes,
-            "reduce_dust": n_sizes, "plot_figures": 1, "summarise_runs": 1, "write_config": 1, "all": 1}
+    return {
+        "setup_gas": 1,
+        "relax_gas": 1,
+        "add_dust": n_sizes,
+        "evolve_dust": n_sizes,
+        "reduce_dust": n_sizes,
+        "plot_figures": 1,
+        "summarise_runs": 1,
+        "write_config": 1,
+        "all": 1,
+    }
 
 
 # ------------------------------------------------------------------------------------------------ DAG
@@ -31,8 +47,9 @@ def test_dry_run_default_study(workdir):
 
 @pytest.mark.parametrize("preset, sizes", [("paper-lowres", 8), ("paper-highres", 4)])
 def test_dry_run_presets(workdir, preset, sizes):
-    out = run_snakemake(workdir, "-n", "--cores", "2", "--configfile",
-                        REPO / "workflow" / "presets" / f"{preset}.yaml").stdout
+    out = run_snakemake(
+        workdir, "-n", "--cores", "2", "--configfile", REPO / "workflow" / "presets" / f"{preset}.yaml"
+    ).stdout
     assert job_counts(out) == expected_counts(sizes)
     assert f"results/{preset}/gas/relaxed.h5" in out
 
@@ -60,8 +77,10 @@ def test_dry_run_from_an_initial_gas_snapshot(workdir, with_infile):
     do not run, and the dust runs get run directories of their own (the gas is another)."""
     dump = "ext_00002" if with_infile else "disc_00002"
     cfg = workdir / "initial_gas.yaml"
-    cfg.write_text(f"initial_gas:\n  file: {PHANTOM_DATA / dump}\n"
-                   + (f"  infile: {PHANTOM_DATA / 'ext.in'}\n" if with_infile else ""))
+    cfg.write_text(
+        f"initial_gas:\n  file: {PHANTOM_DATA / dump}\n"
+        + (f"  infile: {PHANTOM_DATA / 'ext.in'}\n" if with_infile else "")
+    )
     out = run_snakemake(workdir, "-n", "-p", "--cores", "2", "--configfile", cfg).stdout
     counts = expected_counts(8)
     del counts["setup_gas"], counts["relax_gas"]
@@ -76,11 +95,19 @@ def test_dry_run_from_an_initial_gas_snapshot(workdir, with_infile):
     assert len(rundirs[0]) == len(rundirs[1]) == 1 and rundirs[0] != rundirs[1]
 
 
-@pytest.mark.parametrize("text, key", [
-    ("initial_gas:\n  file: no_such_dump_00000\n", "initial_gas.file = 'no_such_dump_00000': no such file"),
-    (f"initial_gas:\n  infile: {PHANTOM_DATA / 'ext.in'}\n",
-     "initial_gas.infile is set but initial_gas.file"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (
+            "initial_gas:\n  file: no_such_dump_00000\n",
+            "initial_gas.file = 'no_such_dump_00000': no such file",
+        ),
+        (
+            f"initial_gas:\n  infile: {PHANTOM_DATA / 'ext.in'}\n",
+            "initial_gas.infile is set but initial_gas.file",
+        ),
+    ],
+)
 def test_initial_gas_errors_fail_before_any_job(workdir, text, key):
     """A wrong path is a config error, not a quiet fall-back to setup_gas and relax_gas."""
     cfg = workdir / "bad.yaml"
@@ -136,8 +163,13 @@ def test_bad_config_fails_before_any_job(workdir, case):
     assert not (workdir / "results").exists(), "a job ran despite the bad config"
 
 
-@pytest.mark.parametrize("text,key,allowed", [("physics:\n  kernel: M5\n", "physics.kernel", "M4, M6"),
-                                              ("physics:\n  hfact: -1\n", "physics.hfact", "0")])
+@pytest.mark.parametrize(
+    "text,key,allowed",
+    [
+        ("physics:\n  kernel: M5\n", "physics.kernel", "M4, M6"),
+        ("physics:\n  hfact: -1\n", "physics.hfact", "0"),
+    ],
+)
 def test_bad_physics_fails_in_a_dry_run(workdir, text, key, allowed):
     """`snakemake -n` already refuses a physics value the code would refuse inside a job, naming the key and
     what it allows."""
@@ -198,13 +230,18 @@ def test_tiny_study_netcdf(tiny_study):
 
 def test_tiny_study_provenance(tiny_study):
     """Every output records the configuration and the dustsph version."""
-    import dustsph
     from PIL import Image
+
+    import dustsph
 
     d, _ = tiny_study
     r = d / "results"
-    outputs = {"gas/disc_ic.h5": "setup_gas", "gas/relaxed.h5": "relax_gas", "dust/1mm/ic.h5": "add_dust",
-               "dust/1mm/final.h5": "evolve_dust"}
+    outputs = {
+        "gas/disc_ic.h5": "setup_gas",
+        "gas/relaxed.h5": "relax_gas",
+        "dust/1mm/ic.h5": "add_dust",
+        "dust/1mm/final.h5": "evolve_dust",
+    }
     for name, rule in outputs.items():
         path = r / name
         with h5py.File(path) as f:
@@ -246,8 +283,11 @@ def test_tiny_study_run_summary(tiny_study):
     r = d / "results" / "summary"
     text = (r / "run_summary.txt").read_text()
     assert text.startswith("dustsph run summary")
-    rows = {line.split()[0]: line for line in text.splitlines() if line.split() and
-            line.split()[0] in ("100um", "1mm")}
+    rows = {
+        line.split()[0]: line
+        for line in text.splitlines()
+        if line.split() and line.split()[0] in ("100um", "1mm")
+    }
     assert set(rows) == {"100um", "1mm"}, text  # one table row per grain size
     for col in ("St min/median/max", "R(mu=1)[au]", "accreted dust", "escaped g/d", "h>H (gas)", "alpha_SS"):
         assert col in text

@@ -1,4 +1,5 @@
 """Helpers of the workflow tests: run Snakemake on the repository's Snakefile in a scratch directory."""
+
 from __future__ import annotations
 
 import os
@@ -21,11 +22,19 @@ def run_snakemake(workdir, *args, check=True, timeout=900, env=None) -> subproce
     """Run Snakemake in ``workdir`` and return the finished process (stdout and stderr merged)."""
     e = dict(os.environ)
     e.update(env or {})
-    proc = subprocess.run(snakemake_cmd(*args), cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          text=True, timeout=timeout, env=e)
+    proc = subprocess.run(
+        snakemake_cmd(*args),
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=timeout,
+        env=e,
+    )
     if check and proc.returncode != 0:
-        raise AssertionError(f"snakemake {' '.join(map(str, args))} failed ({proc.returncode}):\n"
-                             f"{proc.stdout[-6000:]}")
+        raise AssertionError(
+            f"snakemake {' '.join(map(str, args))} failed ({proc.returncode}):\n{proc.stdout[-6000:]}"
+        )
     return proc
 
 

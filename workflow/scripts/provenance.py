@@ -13,6 +13,7 @@
 ``config --info JSON -o OUT.yaml``
     Write the resolved study configuration with the provenance header.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,8 +42,16 @@ def provenance(info: dict) -> dict:
         smk = "?"
     here = Path(__file__).resolve().parent
     try:
-        commit = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=here, text=True,
-                                capture_output=True, timeout=10).stdout.strip() or None
+        commit = (
+            subprocess.run(
+                ["git", "describe", "--always", "--dirty", "--tags"],
+                cwd=here,
+                text=True,
+                capture_output=True,
+                timeout=10,
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         commit = None
     return {
@@ -109,7 +118,9 @@ def cmd_stamp(args) -> None:
         how = "embedded" if embedded else "sidecar only" if args.sidecar else "not embedded"
         print(f"provenance: {p} ({how})")
     if args.sidecar:
-        atomic_write_text(args.sidecar, json.dumps({**rec, "outputs": files}, indent=2, sort_keys=True) + "\n")
+        atomic_write_text(
+            args.sidecar, json.dumps({**rec, "outputs": files}, indent=2, sort_keys=True) + "\n"
+        )
 
 
 def cmd_publish(args) -> None:
@@ -146,8 +157,12 @@ def cmd_config(args) -> None:
     config = rec.pop("config")
     out = Path(args.output)
     head = "".join(f"# {k}: {v}\n" for k, v in sorted(rec.items()))
-    atomic_write_text(out, "# dustsph study configuration as resolved by the workflow (defaults filled in)\n" + head
-                      + yaml.safe_dump(config, sort_keys=False, default_flow_style=None))
+    atomic_write_text(
+        out,
+        "# dustsph study configuration as resolved by the workflow (defaults filled in)\n"
+        + head
+        + yaml.safe_dump(config, sort_keys=False, default_flow_style=None),
+    )
     print(f"wrote {out}")
 
 
