@@ -172,6 +172,10 @@ def _cmd_bench(args):
         from .bench_disc import main as bench_main
 
         args.threads = args.threads or "2"
+    elif args.problem == "noise":
+        from .bench_noise import main as bench_main
+
+        args.threads = args.threads or "2"
     else:
         from .bench import main as bench_main
 
@@ -248,26 +252,33 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser(
         "bench",
-        help="benchmark the SPH phases (core) or the time to solution on BF05's disc (disc)",
+        help="benchmark the SPH phases (core), the time to solution on BF05's disc (disc) or the gas "
+        "particle noise (noise)",
         description="core: phase timings per step for a box and a disc, 1 and 2 threads. disc: the "
         "production-code reference configuration (25 000 gas + 25 000 dust, 1 mm), R_in = 5 au "
-        "for 100 yr and R_in = 0.5 au for a few years, from the set-up.",
+        "for 100 yr and R_in = 0.5 au for a few years, from the set-up. noise: the gas velocity "
+        "dispersion per radius of issue 26's disc (25 000 + 25 000 of 10 m, R_in = 5 au) at --times.",
     )
-    s.add_argument("problem", nargs="?", default="core", choices=["core", "disc"])
+    s.add_argument("problem", nargs="?", default="core", choices=["core", "disc", "noise"])
     s.add_argument("--sizes", default="25000,160000", help="core: particle numbers")
     s.add_argument("--threads", default=None, help="comma-separated thread counts (core: 1,2; disc: 2)")
     s.add_argument("--steps", type=int, default=3, help="core: steps per case")
     s.add_argument("--r-in", default="5,0.5", help="disc: inner radii [au]")
     s.add_argument("--years", type=float, default=100.0, help="disc: simulated years for R_in >= 1 au")
     s.add_argument("--years-inner", type=float, default=10.0, help="disc: simulated years for R_in < 1 au")
-    s.add_argument("--n-gas", type=int, default=25000, help="disc: gas particles (as many dust)")
+    s.add_argument("--n-gas", type=int, default=25000, help="disc, noise: gas particles (as many dust)")
+    s.add_argument("--times", default="100,200", help="noise: years after the start to measure at")
+    s.add_argument("--grain-size", default="10m", help="noise: the dust added on top of the gas")
+    s.add_argument("--no-dust", action="store_true", help="noise: the gas alone")
+    s.add_argument("--ic", help="noise: start from this snapshot instead of the set-up")
     s.add_argument("--time-stepping", default="block", choices=["block", "global"], help="disc: step scheme")
     s.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25",
+        help="disc: physics parameter for the runs (repeatable), e.g. dt_orbit=0.25; noise: also "
+        "disc set-up parameters",
     )
     s.add_argument(
         "--repeat",

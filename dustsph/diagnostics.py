@@ -94,3 +94,49 @@ def stokes_regime(s_code: float, rho_g, sigma_h2_cm2: float):
 def overdamped(h, cs, ts):
     """Where two-fluid SPH overdamps the drag: h > c_s t_s (Laibe & Price 2012)."""
     return h > cs * ts
+
+
+#: radial ranges of the noise table of issue 26 (au)
+NOISE_RANGES_AU = ((10.0, 20.0), (20.0, 40.0), (40.0, 80.0), (80.0, 160.0))
+
+
+def velocity_dispersion(pos, vel, cs, omega, ranges, cells_per_range: int = 16, z_cell: float = 0.5):
+    """Dispersion of the gas v_R and v_z in units of the local c_s, per radial range (code lengths).
+
+    Two estimators per range, each a root-mean-square of v / c_s minus a mean:
+    ``range``: about the mean of the whole range (the run log's and issue 26's table);
+    ``local``: about the mean of an axisymmetric cell of the (R, z) plane, ``cells_per_range`` log-spaced
+    radial bins per range and bins of ``z_cell`` H in z (|z| > 2 H: one bin per side), with each cell's
+    n / (n - 1) correction and cells of one particle left out. The local mean removes coherent flows
+    (the breathing of a disc started out of vertical equilibrium: v_z ~ z), which the range mean keeps.
+
+    Returns {(lo, hi): {"n", "sigma_R", "sigma_z", "sigma_R_local", "sigma_z_local"}}.
+    """
+    R = np.hypot(pos[:, 0], pos[:, 1])
+    vr = (pos[:, 0] * vel[:, 0] + pos[:, 1] * vel[:, 1]) / np.maximum(R, 1e-300) / cs
+    vz = vel[:, 2] / cs
+    zh = pos[:, 2] * omega / cs
+    out = {}
+    for lo, hi in ranges:
+        sel = (R >= lo) & (R < hi)
+        n = int(sel.sum())
+        row = {"n": n}
+        if n < 2:
+            out[(lo, hi)] = {**row, **dict.fromkeys(("sigma_R", "sigma_z", "sigma_R_local", "sigma_z_local"))}
+            continue
+        ir = np.minimum(
+            (np.log(R[sel] / lo) / np.log(hi / lo) * cells_per_range).astype(np.int64), cells_per_range - 1
+        )
+        nz = int(round(2.0 / z_cell))
+        iz = np.clip(np.floor(zh[sel] / z_cell).astype(np.int64), -nz - 1, nz) + nz + 1
+        _, inv, cnt = np.unique(ir * (2 * nz + 3) + iz, return_inverse=True, return_counts=True)
+        for name, v in (("R", vr[sel]), ("z", vz[sel])):
+            row[f"sigma_{name}"] = float(np.std(v))
+            mean = np.bincount(inv, v) / cnt
+            k = cnt[inv]
+            ok = k > 1
+            row[f"sigma_{name}_local"] = float(
+                np.sqrt(np.sum((v - mean[inv])[ok] ** 2 * (k[ok] / (k[ok] - 1.0))) / ok.sum())
+            )
+        out[(lo, hi)] = row
+    return out
