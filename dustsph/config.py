@@ -75,6 +75,12 @@ class Physics(Table):
         "pressure force with grad-h terms, P_i/(Omega_i rho_i^2) grad W(h_i) + (i<->j); "
         "else BF05's averaged kernel",
     )
+    h_from: str = param(
+        "all",
+        "number density that sets h: 'all' (gas and dust together, BF05 eq. 9) or 'species' (each "
+        "particle's own species: gas h from the gas, dust h from the dust; Laibe & Price 2012, Phantom)",
+        choices=("all", "species"),
+    )
     hfact: float = param(1.2, "h = hfact n^-1/3 (about 58 neighbours)", gt=0)
     h_tol: float = param(1e-8, "relative tolerance of the h-n Newton-Raphson", gt=0)
     courant: float = param(0.4, "dt = courant * min h / (c + 0.6 (zeta c + beta mu)) (BF05: 0.4)", gt=0)

@@ -1,8 +1,11 @@
-"""Smoothing lengths from the number density of all species, and the species densities (BF05 eqs. 8-9).
+"""Smoothing lengths from a number density, and the species densities (BF05 eqs. 8-9).
 
-h_i = h_fact * n_i^(-1/3) with n_i = sum_j W(r_ij, h_i) over gas and dust neighbours (Ott & Schnetter 2003),
-solved per particle by safeguarded Newton-Raphson (Price & Monaghan 2007) on
-g(h) = sum_j w(r_ij / h) / pi - h_fact^3, which is monotonic in h and has a single root.
+h_i = h_fact * n_i^(-1/3) with n_i = sum_j W(r_ij, h_i) over gas and dust neighbours (BF05 eq. 9, Ott &
+Schnetter 2003: ``own = False``) or over the neighbours of particle i's own species only (Laibe & Price 2012,
+as Phantom's two-fluid dust: ``own = True``, gas h from the gas, dust h from the dust), solved per particle
+by safeguarded Newton-Raphson (Price & Monaghan 2007) on g(h) = sum_j w(r_ij / h) - h_fact^3, which is
+monotonic in h and has a single root. The neighbour lists stay symmetric (every j with r_ij < support
+max(h_i, h_j)), so the pairs of two species with different h are found either way.
 Then rho_gas_i = sum_{gas j} m_j W(r_ij, h_i) and rho_dust_i = sum_{dust j} m_j W(r_ij, h_i) at every particle
 (gas density at dust particles is needed by the drag and the diagnostics; dust density at gas particles by
 the void fractions). A particle whose h does not converge is reported, never hidden.
@@ -107,11 +110,14 @@ def _newton_h(rr, nc, hguess, radius, target, tol, maxit, kk, rsup):
 
 
 @nb.njit(cache=True, inline="always")
-def _distances(i, cand, s, e, pos, box, radius, rr):
-    """Distances from particle i to the candidates cand[s:e] closer than radius, into rr; their count."""
+def _distances(i, cand, s, e, pos, box, radius, rr, species, own):
+    """Distances from particle i to the candidates cand[s:e] closer than radius (with ``own``: of i's
+    species only), into rr; their count."""
     nc = 0
     rad2 = radius * radius
     for k in range(s, e):
+        if own and species[cand[k]] != species[i]:
+            continue
         dx, dy, dz, r2 = separation(pos, i, cand[k], box)
         if r2 < rad2:
             rr[nc] = np.sqrt(r2)
@@ -120,21 +126,41 @@ def _distances(i, cand, s, e, pos, box, radius, rr):
 
 
 @nb.njit(cache=True, parallel=True)
-def _solve_h(targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status):
-    """h of each target from its own candidate list offs[t]:offs[t+1]."""
+def _solve_h(
+    targets, offs, nbr, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status, species, own
+):
+    """h of each target from its own candidate list offs[t]:offs[t+1] (with ``own``: the candidates of
+    the target's species only)."""
     target = hfact * hfact * hfact
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         rr = np.empty(offs[t + 1] - offs[t])
-        nc = _distances(i, nbr, offs[t], offs[t + 1], pos, box, radius[t], rr)
+        nc = _distances(i, nbr, offs[t], offs[t + 1], pos, box, radius[t], rr, species, own)
         hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
 
 
 @nb.njit(cache=True, parallel=True)
 def _solve_h_groups(
-    targets, gstart, coffs, cand, pos, box, hguess, radius, hfact, tol, maxit, kk, rsup, hout, status
+    targets,
+    gstart,
+    coffs,
+    cand,
+    pos,
+    box,
+    hguess,
+    radius,
+    hfact,
+    tol,
+    maxit,
+    kk,
+    rsup,
+    hout,
+    status,
+    species,
+    own,
 ):
-    """h of each target from the candidates of its group (see neighbours.group_candidates)."""
+    """h of each target from the candidates of its group (see neighbours.group_candidates); with ``own``
+    from those of the target's species only."""
     target = hfact * hfact * hfact
     for g in nb.prange(gstart.shape[0] - 1):
         ncand = coffs[g + 1] - coffs[g]
@@ -147,8 +173,11 @@ def _solve_h_groups(
             yi = pos[i, 1]
             zi = pos[i, 2]
             rad2 = radius[t] * radius[t]
+            si = species[i] if own else 0
             nc = 0
             for k in range(ncand):
+                if own and species[cand[coffs[g] + k]] != si:
+                    continue
                 dx = min_image(xi - c4[k, 0], box[0])
                 dy = min_image(yi - c4[k, 1], box[1])
                 dz = min_image(zi - c4[k, 2], box[2])
@@ -230,8 +259,17 @@ def _densities(
                 curlv[i] = 0.0
 
 
-def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0):
-    """Solve h for ``targets`` in place; returns the tree (built here unless given).
+def _own(species):
+    """The (species, own) arguments of the compiled h solves: h from the own species' number density
+    where ``species`` (per particle) is given, else from all particles (BF05 eq. 9)."""
+    if species is None:
+        return np.zeros(1, np.int8), False
+    return np.ascontiguousarray(species, dtype=np.int8), True
+
+
+def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0, species=None):
+    """Solve h for ``targets`` in place; returns the tree (built here unless given). ``species`` (per
+    particle): h from the number density of the particle's own species; None: of all (BF05 eq. 9).
 
     Raises
     ------
@@ -243,6 +281,7 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
     if tree is None:
         tree = Tree(pos, h, box)
     rsup = support(kk)
+    spec, own = _own(species)
     radius = rsup * SEARCH_FACTOR * h[targets]
     todo = np.arange(len(targets))
     for attempt in range(60):
@@ -250,7 +289,9 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
         offs, nbr = gather(tree, h, tsub, radius[todo])
         hout = np.empty(len(tsub))
         status = np.zeros(len(tsub), np.int8)
-        _solve_h(tsub, offs, nbr, pos, box, h, radius[todo], hfact, tol, maxit, kk, rsup, hout, status)
+        _solve_h(
+            tsub, offs, nbr, pos, box, h, radius[todo], hfact, tol, maxit, kk, rsup, hout, status, spec, own
+        )
         h[tsub] = hout
         if np.any(status == 2):
             bad = tsub[status == 2]
@@ -345,7 +386,9 @@ def next_search_factor(targets, h, h_before, out, base):
         out[i] = base * g
 
 
-def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0, factor=None):
+def neighbours_and_h(
+    tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, kk=0, factor=None, species=None
+):
     """Solve h for ``targets`` in place and return their symmetric lists (every j with r_ij < support
     max(h_i, h_j), in tree-walk order), from one pair of tree walks per group of targets sharing a tree
     leaf: the walks collect every j within support * SEARCH_FACTOR * max(h_i, h_j) of the group at the
@@ -357,7 +400,9 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     ``factor`` (per target, default SEARCH_FACTOR) widens the search of each target: h may grow by that
     much before the slower path is needed (block steps pass the growth of the particle's last step). Only
     the targets' h can change, so the other particles enter with their own support. ``tree`` must hold
-    the current positions (its ``hmax`` is refitted here). Returns (offs, nbr) in the order of ``targets``.
+    the current positions (its ``hmax`` is refitted here). ``species`` (per particle): h from the number
+    density of each target's own species (Laibe & Price 2012); None: of all particles (BF05 eq. 9); the
+    lists are symmetric either way. Returns (offs, nbr) in the order of ``targets``.
     """
     box = np.asarray(box, dtype=np.float64)
     targets = np.ascontiguousarray(targets, dtype=np.int64)
@@ -376,7 +421,10 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     coffs, cand = group_candidates(st, gstart, radius, rsup, *tree.arrays(), hs)
     hout = np.empty(len(st))
     status = np.zeros(len(st), np.int8)
-    _solve_h_groups(st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status)
+    spec, own = _own(species)
+    _solve_h_groups(
+        st, gstart, coffs, cand, pos, box, h, radius, hfact, tol, maxit, kk, rsup, hout, status, spec, own
+    )
     worst = int_max(status)
     if worst == 2:
         bad = st[status == 2]
@@ -386,7 +434,7 @@ def neighbours_and_h(tree, pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100,
     h[st] = hout
     grow = st[status == 1] if worst == 1 else st[:0]
     if len(grow):  # h grew beyond the search radius: solve these with wider searches
-        solve_h(pos, h, box, grow, hfact, tol, maxit, tree=tree, kk=kk)
+        solve_h(pos, h, box, grow, hfact, tol, maxit, tree=tree, kk=kk, species=species)
         tree.refit(h)
     offs_s, nbr_s = select_pairs(st, gstart, coffs, cand, pos, box, h, rsup * h[st], rsup)
     offs, nbr = unsort_lists(order, offs_s, nbr_s)

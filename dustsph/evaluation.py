@@ -158,7 +158,16 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
     factor = s.h_factor[targets]
     try:
         sim.offs, sim.nbr = neighbours_and_h(
-            tree, p.pos, p.h, c.box, targets, ph.hfact, ph.h_tol, kk=c.kk, factor=factor
+            tree,
+            p.pos,
+            p.h,
+            c.box,
+            targets,
+            ph.hfact,
+            ph.h_tol,
+            kk=c.kk,
+            factor=factor,
+            species=p.species if ph.h_from == "species" else None,
         )
     except HConvergenceError as e:
         raise SimulationError(f"t={sim.time:.6g}: {e}") from None

@@ -67,6 +67,19 @@ class Params(Table):
         False, "start with pressure-corrected instead of Keplerian rotation", bf05=False
     )
     seed: int = param(42, "random seed of the particle placement", ge=0)
+    placement: str = param(
+        "random",
+        "particle placement: 'random' (independent draws) or 'quasi-random' (a Halton sequence in "
+        "enclosed mass, azimuth and the vertical Gaussian's cumulative, shifted by the seed)",
+        choices=("random", "quasi-random"),
+    )
+    H_code: str = param(
+        "max",
+        "vertical start: 'max' (Gaussian of H_code = max(H, h), BF05 section 3.5) or 'H' (the hydrostatic "
+        "Gaussian of H everywhere, as Phantom)",
+        choices=("max", "H"),
+        bf05="max",
+    )
 
     def check(self, where: str = "") -> None:
         w = where
@@ -93,6 +106,41 @@ def sigma0(M_gas, R_in, R_out, R0, p):
     return M_gas * a / (2 * math.pi * R0**p * (R_out**a - R_in**a))
 
 
+def halton(n: int, bases=(2, 3, 5)) -> np.ndarray:
+    """The first n points (indices 1..n) of the Halton sequence in the given prime bases, (n, len(bases)):
+    the radical inverse of the index in each base, a low-discrepancy sequence of the unit cube."""
+    out = np.zeros((n, len(bases)))
+    for k, b in enumerate(bases):
+        idx = np.arange(1, n + 1, dtype=np.int64)
+        f = 1.0
+        while np.any(idx > 0):
+            f /= b
+            out[:, k] += f * (idx % b)
+            idx //= b
+    return out
+
+
+def normal_quantile(u: np.ndarray) -> np.ndarray:
+    """The standard normal quantile of u in (0, 1), by interpolation in a table of the cumulative
+    (|x| <= 8, error < 1e-7 of the Gaussian's width)."""
+    x = np.linspace(-8.0, 8.0, 160001)
+    cdf = 0.5 * (1.0 + np.array([math.erf(v / math.sqrt(2.0)) for v in x]))
+    return np.interp(u, cdf, x)
+
+
+def _draws(rng, n: int, placement: str):
+    """(u, phi, zeta): enclosed-mass fraction, azimuth and a standard normal deviate per particle, from
+    independent draws (the order of the original set-up: u, phi, then the normals) or from a Halton
+    sequence shifted by a random vector modulo 1 (Cranley-Patterson rotation: the seed still matters)."""
+    if placement == "random":
+        u = rng.random(n)
+        phi = rng.uniform(0.0, 2 * math.pi, n)
+        return u, phi, rng.standard_normal(n)
+    pts = (halton(n) + rng.random(3)) % 1.0
+    eps = 0.5 / n  # keep the cumulative away from 0 and 1
+    return pts[:, 0], 2 * math.pi * pts[:, 1], normal_quantile(np.clip(pts[:, 2], eps, 1.0 - eps))
+
+
 def build(prm, physics):
     rng = np.random.default_rng(prm["seed"])
     N = int(prm["N_gas"])
@@ -103,9 +151,8 @@ def build(prm, physics):
     q = prm["q"]
     gm = prm["M_star"]
     a = 2.0 - p_
-    u = rng.random(N)
+    u, phi, zeta = _draws(rng, N, prm["placement"])
     R = (R_in**a + u * (R_out**a - R_in**a)) ** (1.0 / a)
-    phi = rng.uniform(0.0, 2 * math.pi, N)
     cs0 = prm["H_over_R"] * math.sqrt(gm / R0)
     cs = cs0 * (R / R0) ** (-q)
     omega = np.sqrt(gm / R**3)
@@ -114,8 +161,8 @@ def build(prm, physics):
     hfact = physics["hfact"]
     sig = sigma0(prm["M_gas"], R_in, R_out, R0, p_) * (R / R0) ** (-p_)
     h_est = hfact**1.5 * np.sqrt(m * math.sqrt(2 * math.pi) / sig)
-    Hc = np.maximum(H, h_est)
-    z = Hc * rng.standard_normal(N)
+    Hc = np.maximum(H, h_est) if prm["H_code"] == "max" else H
+    z = Hc * zeta
     rho = sig / (math.sqrt(2 * math.pi) * Hc) * np.exp(-0.5 * (z / Hc) ** 2)
     h = hfact * (m / rho) ** (1 / 3)
     vphi2 = gm / R
