@@ -60,9 +60,11 @@ class Physics(Table):
     av_beta: float = param(0.0, "quadratic (beta) viscosity on approaching pairs", ge=0)
     av_switch: str = param(
         "none",
-        "switch on the beta term: 'none' (beta everywhere) or 'balsara' (beta f_ab, "
-        "f = |div v| / (|div v| + |curl v|): damps noise and shocks, not the disc's shear)",
-        choices=("none", "balsara"),
+        "switch on the beta term: 'none' (beta everywhere), 'balsara' (beta f_ab, "
+        "f = |div v| / (|div v| + |curl v|)) or 'reconstructed' (beta on the pair's approach left after "
+        "a linear reconstruction of both velocities to the midpoint: 0 in any linear flow such as the "
+        "disc's shear, full on particle noise and shocks)",
+        choices=("none", "balsara", "reconstructed"),
     )
     av_all_pairs: bool = param(True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)")
     kernel: str = param(

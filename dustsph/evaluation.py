@@ -27,10 +27,12 @@ from .drag import (
 )
 from .eos import eos_code, sound_speed_at
 from .errors import SimulationError
-from .forces import balsara_value, hydro_accel
+from .forces import balsara_value, hydro_accel, velocity_gradients
 from .kernel import drag_kernel_code, kernel_code, support
 from .neighbours import spatial_order
 from .particles import GAS
+
+_NO_GRADIENTS = np.zeros((1, 9))  # the velocity gradients argument where the beta term is not reconstructed
 
 
 @dataclass(frozen=True)
@@ -225,6 +227,13 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
         s.theta,
         s.fsw,
     )
+    recon = ph.av_switch == "reconstructed" and ph.av_beta > 0
+    if recon:  # the gas velocity gradients of the reconstructed beta term (forces.velocity_gradients)
+        if s.dvdx is None or len(s.dvdx) != n:
+            s.dvdx = np.zeros((n, 9))
+        velocity_gradients(
+            targets, sim.offs, sim.nbr, p.pos, vpred, p.mass, p.h, p.species, p.rho, c.box, c.kk, s.dvdx
+        )
     t3 = _time.perf_counter()
     hydro_accel(
         targets,
@@ -250,6 +259,8 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
         s.acc,
         s.vsig,
         s.fsw,
+        recon,
+        s.dvdx if recon else _NO_GRADIENTS,
     )
     if ph.omega_z > 0:
         s.acc[targets, 2] -= ph.omega_z**2 * p.pos[targets, 2]

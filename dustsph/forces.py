@@ -17,6 +17,14 @@ f_a = |div v|_a / (|div v|_a + |curl v|_a + 1e-4 c_a / h_a) (``av_switch = balsa
 shear flow, so that the beta term damps particle noise and shocks while adding little to the disc's shear
 viscosity (unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, Lodato & Price 2010: 4-8 times BF05's zeta
 term at h ~ H for beta = 1-2).
+With ``av_switch = reconstructed`` the beta term acts instead on what is left of the pair's approach after
+each particle's velocity is reconstructed linearly to the pair's midpoint,
+v_ij.r_ij - Phi_ij (a_i + a_j) / 2 with a_i = r_ij.(grad v)_i r_ij (the gradient linearly exact,
+:func:`velocity_gradients`) and the van Leer limiter Phi_ij = 4 a_i a_j / (a_i + a_j)^2 (0 where the two
+slopes disagree in sign), as in Frontiere, Raskin & Owen (2017) and Rosswog (2020): zero in any linear
+flow (no shear viscosity from beta in a smooth disc), the full term where the velocities of neighbours are
+uncorrelated (particle noise) and where the slopes of the two sides differ (shocks). It never exceeds the
+unswitched term of the same pair and acts only on pairs that approach.
 Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
 """
 
@@ -28,6 +36,8 @@ import numpy as np
 from .kernel import kernel_fk
 from .neighbours import separation
 from .particles import DUST, GAS
+
+SWITCHES = {"none": 0, "balsara": 1, "reconstructed": 2}  # av_switch codes of the compiled kernels
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
 
@@ -56,11 +66,15 @@ def hydro_pair(
     omega,
     kk,
     fsw,
+    recon,
+    dvdx,
 ):
     """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2):
     returns (c, s) with a_i += c r_ij and s the pair's viscous signal term f_ab |mu_ab| (0 unless the pair
     approaches). Gas-gas: pressure with void fractions (BF05 12) and viscosity; gas-dust: the mixed pressure
-    on either side (BF05 12, 15). m_i c(i, j) = m_j c(j, i): the pair forces are equal and opposite."""
+    on either side (BF05 12, 15). m_i c(i, j) = m_j c(j, i): the pair forces are equal and opposite.
+    With ``recon`` the beta term takes the reconstructed approach (:func:`reconstructed_vdotr`, from the
+    velocity gradients ``dvdx``, (n, 9) row-major) and f = 1."""
     r = np.sqrt(r2)
     hi = h[i]
     hj = h[j]
@@ -86,14 +100,97 @@ def hydro_pair(
             cbar = 0.5 * (cs[i] + cs[j])
             visc = -zeta * cbar * mu
             if vdotr < 0.0:
-                fab = 0.5 * (fsw[i] + fsw[j])
-                visc += beta * fab * mu * mu
-                sig = -fab * mu
+                if recon:
+                    vrec = reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx)
+                    mub = hbar * vrec / (r2 + ETA2 * hbar * hbar)
+                    visc += beta * mub * mub
+                    sig = -mub
+                else:
+                    fab = 0.5 * (fsw[i] + fsw[j])
+                    visc += beta * fab * mu * mu
+                    sig = -fab * mu
             term += visc / (0.5 * (ri + rj))
         return -mass[j] * (term * fbar + pterm), sig
     if species[i] == GAS:  # gas i, dust j: mixed pressure on gas (eq. 12)
         return -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar, sig
     return -mass[j] * pres[j] * inv_rho_int / rho_own[j] * fbar, sig  # dust i, gas j (eq. 15)
+
+
+@nb.njit(cache=True, inline="always")
+def _project(dvdx, i, dx, dy, dz):
+    """r.(grad v)_i r for r = (dx, dy, dz): the velocity jump along r that particle i's gradient predicts."""
+    gx = dvdx[i, 0] * dx + dvdx[i, 1] * dy + dvdx[i, 2] * dz
+    gy = dvdx[i, 3] * dx + dvdx[i, 4] * dy + dvdx[i, 5] * dz
+    gz = dvdx[i, 6] * dx + dvdx[i, 7] * dy + dvdx[i, 8] * dz
+    return dx * gx + dy * gy + dz * gz
+
+
+@nb.njit(cache=True, inline="always")
+def reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx):
+    """The approach v_ij.r_ij (< 0) of a pair left after a linear reconstruction of both velocities to the
+    midpoint: vdotr - Phi (a_i + a_j) / 2 with a = r_ij.(grad v) r_ij and the van Leer limiter
+    Phi = 4 a_i a_j / (a_i + a_j)^2 (0 for slopes of opposite sign), clipped to [vdotr, 0]: in a linear
+    flow exactly 0, never more than the pair's own approach, symmetric in i and j."""
+    ai = _project(dvdx, i, dx, dy, dz)
+    aj = _project(dvdx, j, dx, dy, dz)
+    s = ai + aj
+    p = ai * aj
+    rec = 2.0 * p / s if p > 0.0 else 0.0  # Phi (a_i + a_j) / 2
+    v = vdotr - rec
+    if v > 0.0:
+        return 0.0
+    return v if v > vdotr else vdotr
+
+
+@nb.njit(cache=True, parallel=True)
+def velocity_gradients(targets, offs, nbr, pos, vel, mass, h, species, rho_own, box, kk, dvdx):
+    """The gas velocity gradient (grad v)_ab = d v_a / d x_b at the gas targets (row-major into dvdx[i, :9];
+    0 at dust targets and where the gas neighbours do not span three dimensions), from the gas neighbours
+    with the particle's own h: G = D C^-1, D = sum_j V_j (v_j - v_i) (x) grad_i W_ij,
+    C = sum_j V_j (r_j - r_i) (x) grad_i W_ij, V_j = m_j / rho_j: exact for any linear field in any
+    particle arrangement (Price 2012, eq. 81)."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        d = np.zeros(9)
+        c = np.zeros(9)
+        if species[i] == GAS:
+            hi = h[i]
+            for k in range(offs[t], offs[t + 1]):
+                j = nbr[k]
+                if j == i or species[j] != GAS:
+                    continue
+                dx, dy, dz, r2 = separation(pos, i, j, box)
+                f = mass[j] / rho_own[j] * kernel_fk(np.sqrt(r2), hi, kk)  # grad_i W = f (r_i - r_j)
+                g = (f * dx, f * dy, f * dz)
+                dv = (vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2])
+                dr = (-dx, -dy, -dz)
+                for a in range(3):
+                    for b in range(3):
+                        d[3 * a + b] += dv[a] * g[b]
+                        c[3 * a + b] += dr[a] * g[b]
+        det = (
+            c[0] * (c[4] * c[8] - c[5] * c[7])
+            - c[1] * (c[3] * c[8] - c[5] * c[6])
+            + c[2] * (c[3] * c[7] - c[4] * c[6])
+        )
+        scale = abs(c[0]) + abs(c[4]) + abs(c[8])
+        if species[i] != GAS or not abs(det) > 1e-6 * scale * scale * scale:
+            for a in range(9):
+                dvdx[i, a] = 0.0
+            continue
+        inv = np.empty(9)
+        inv[0] = (c[4] * c[8] - c[5] * c[7]) / det
+        inv[1] = (c[2] * c[7] - c[1] * c[8]) / det
+        inv[2] = (c[1] * c[5] - c[2] * c[4]) / det
+        inv[3] = (c[5] * c[6] - c[3] * c[8]) / det
+        inv[4] = (c[0] * c[8] - c[2] * c[6]) / det
+        inv[5] = (c[2] * c[3] - c[0] * c[5]) / det
+        inv[6] = (c[3] * c[7] - c[4] * c[6]) / det
+        inv[7] = (c[1] * c[6] - c[0] * c[7]) / det
+        inv[8] = (c[0] * c[4] - c[1] * c[3]) / det
+        for a in range(3):
+            for b in range(3):
+                dvdx[i, 3 * a + b] = d[3 * a] * inv[b] + d[3 * a + 1] * inv[3 + b] + d[3 * a + 2] * inv[6 + b]
 
 
 @nb.njit(cache=True, parallel=True)
@@ -121,12 +218,15 @@ def hydro_accel(
     acc,
     vsig_max,
     fsw,
+    recon,
+    dvdx,
 ):
     """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle
     (:func:`hydro_pair` over each target's list, dust-dust pairs skipped).
 
     ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
-    ``theta`` the gas void fraction at gas particles, ``fsw`` the switch value of the beta term per particle.
+    ``theta`` the gas void fraction at gas particles, ``fsw`` the switch value of the beta term per particle;
+    with ``recon`` the beta term is reconstructed from the velocity gradients ``dvdx`` instead.
     """
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
@@ -163,6 +263,8 @@ def hydro_accel(
                 omega,
                 kk,
                 fsw,
+                recon,
+                dvdx,
             )
             if sig > vmax:
                 vmax = sig

@@ -26,6 +26,7 @@ EVALUATION = (
     "numden",  # number density of all species
     "divv",  # div v (gas), for the switch
     "curlv",  # |curl v| (gas), for the switch
+    "dvdx",  # (n, 9) gas velocity gradient d v_a / d x_b, row-major (reconstructed beta term only)
     "omega_h",  # grad-h factor 1 + h / (3 rho) d rho / dh
     "cs",  # sound speed
     "pres",  # gas pressure (0 for dust)

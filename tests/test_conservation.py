@@ -61,7 +61,28 @@ def _switch_reference(p, cs):
     return div / (div + curl + 1e-4 * cs / p.h)
 
 
-@pytest.mark.parametrize("switch", ["none", "balsara"])
+def _gradient_reference(p):
+    """The linearly exact velocity gradient G = D C^-1 of :func:`dustsph.forces.velocity_gradients`, O(N^2)
+    (all particles gas), as (n, 3, 3)."""
+    d = p.pos[:, None, :] - p.pos[None, :, :]  # r_i - r_j
+    r = np.linalg.norm(d, axis=2)
+    hi = p.h[:, None]
+    inside = (r < 2 * hi) & ~np.eye(p.n, dtype=bool)
+    F = np.where(inside, np.vectorize(kernel_f)(r, np.broadcast_to(hi, r.shape)), 0.0)
+    g = ((p.mass / p.rho)[None, :] * F)[:, :, None] * d  # V_j grad_i W_ij(h_i)
+    D = np.einsum("ija,ijb->iab", p.vel[None, :, :] - p.vel[:, None, :], g)
+    C = np.einsum("ija,ijb->iab", -d, g)
+    return D @ np.linalg.inv(C)
+
+
+def _reconstructed_reference(vr, d, Gi, Gj):
+    """The pair's approach after the limited linear reconstruction (forces.reconstructed_vdotr), in numpy."""
+    ai, aj = d @ Gi @ d, d @ Gj @ d
+    rec = 2 * ai * aj / (ai + aj) if ai * aj > 0 else 0.0
+    return min(max(vr - rec, vr), 0.0)
+
+
+@pytest.mark.parametrize("switch", ["none", "balsara", "reconstructed"])
 def test_forces_match_brute_force(switch):
     snap = _cloud(n=300, dust=False)
     snap.config["physics"]["av_switch"] = switch
@@ -75,6 +96,10 @@ def test_forces_match_brute_force(switch):
         fsw = _switch_reference(p, cs)
         assert np.allclose(sim.state.fsw, fsw, rtol=1e-10, atol=1e-14)
         assert 0.05 < np.median(fsw) < 0.95  # a random velocity field: both div and curl
+    if switch == "reconstructed":
+        G = _gradient_reference(p)
+        assert np.allclose(sim.state.dvdx.reshape(-1, 3, 3), G, rtol=1e-9, atol=1e-11 * np.abs(G).max())
+    reduced = 0
     ref = np.zeros_like(sim.state.acc)
     for i in range(p.n):
         for j in range(p.n):
@@ -90,10 +115,43 @@ def test_forces_match_brute_force(switch):
             hb = 0.5 * (p.h[i] + p.h[j])
             mu = hb * vr / (r * r + 1e-3 * hb * hb)
             fab = 0.5 * (fsw[i] + fsw[j])
-            visc = -ph.zeta * 0.5 * (cs[i] + cs[j]) * mu + (ph.av_beta * fab * mu * mu if vr < 0 else 0.0)
+            mub = mu
+            if switch == "reconstructed" and vr < 0:
+                vrec = _reconstructed_reference(vr, d, G[i], G[j])
+                reduced += vrec > 0.99 * vr
+                mub = hb * vrec / (r * r + 1e-3 * hb * hb)
+            visc = -ph.zeta * 0.5 * (cs[i] + cs[j]) * mu + (ph.av_beta * fab * mub * mub if vr < 0 else 0.0)
             term += visc / (0.5 * (p.rho[i] + p.rho[j]))
             ref[i] -= p.mass[j] * term * fbar * d
     assert np.allclose(sim.state.acc, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+    if switch == "reconstructed":
+        assert reduced > 1000  # the reconstruction changed many pairs' beta term
+
+
+def test_reconstructed_beta_vanishes_in_a_linear_flow():
+    """The reconstructed beta term (av_switch = reconstructed) on a random cloud (no lattice) whose velocity
+    is a linear field, shear plus compression: the gradients are exact, so the reconstruction leaves no
+    approach and the forces are those with beta = 0 to round-off; with Balsara's switch the same beta adds
+    a viscous force of the order of the pressure's."""
+    rng = np.random.default_rng(3)
+    n = 400
+    pos = rng.standard_normal((n, 3))
+    A = np.array([[-0.1, 0.3, 0.0], [-1.5, -0.1, 0.0], [0.0, 0.2, -0.2]])
+    vel = pos @ A.T
+    parts = Particles(pos, vel, np.full(n, 1.0 / n), np.full(n, 0.3), np.zeros(n, np.int8), np.arange(n))
+    acc = {}
+    for key, switch, beta in (("rec", "reconstructed", 2.0), ("bal", "balsara", 2.0), ("zero", "none", 0.0)):
+        phys = {"cs0": 0.05, "zeta": 0.1, "av_beta": beta, "av_switch": switch}
+        sim = Simulation(Snapshot(parts.select(np.arange(n)), config={"physics": phys}))
+        order = np.argsort(sim.p.ids)
+        acc[key] = sim.state.acc[order]
+        if key == "rec":
+            G = sim.state.dvdx[order].reshape(-1, 3, 3)
+            assert np.allclose(G, A, atol=1e-12)
+            assert sim.state.vsig.max() < 1e-12 * np.abs(A).max()  # no signal speed from beta (round-off)
+    scale = np.abs(acc["zero"]).max()
+    assert np.abs(acc["rec"] - acc["zero"]).max() < 1e-12 * scale
+    assert np.abs(acc["bal"] - acc["zero"]).max() > 0.1 * scale
 
 
 def test_backreaction_drag_conserves_momentum_per_step():

@@ -60,6 +60,8 @@ def _hydro(i, j, d, r2, a, kk, gradh):
         a["omega"],
         kk,
         a["fsw"],
+        False,
+        np.zeros((1, 9)),
     )
 
 

@@ -61,7 +61,7 @@ class Params(Table):
     av_switch: str = param(
         "balsara",
         "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)",
-        choices=("balsara", "none"),
+        choices=("balsara", "none", "reconstructed"),
     )
     pressure_corrected: bool = param(
         False, "start with pressure-corrected instead of Keplerian rotation", bf05=False
