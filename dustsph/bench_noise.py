@@ -85,13 +85,14 @@ def viscous_alpha(sim, n_radii: int = 8) -> dict:
     targets = sim.all_rows()
     vel = np.ascontiguousarray(p.vel)
     acc = {}
-    for key, zeta, beta in (("all", ph.zeta, ph.av_beta), ("pressure", 0.0, 0.0)):
+    grads = s.dvdx is not None and (ph.av_switch == "reconstructed" or ph.av_noise > 0)
+    for key, zeta, beta, noise in (("all", ph.zeta, ph.av_beta, ph.av_noise), ("pressure", 0.0, 0.0, 0.0)):
         a = np.zeros((p.n, 3))
         hydro_accel(
             targets, sim.offs, sim.nbr, p.pos, vel, p.mass, p.h, p.species, sim.c.box, p.rho, s.pres, s.cs,
             s.theta, 1.0 / sim.c.rho_int, zeta, beta, bool(ph.av_all_pairs), bool(ph.gradh), s.omega_h,
-            sim.c.kk, a, np.zeros(p.n), s.fsw, s.dvdx is not None and ph.av_switch == "reconstructed",
-            s.dvdx if s.dvdx is not None else np.zeros((1, 9)),
+            sim.c.kk, a, np.zeros(p.n), s.fsw, grads and ph.av_switch == "reconstructed", noise,
+            s.dvdx if grads else np.zeros((1, 9)),
         )  # fmt: skip
         acc[key] = a
     g = p.species == GAS

@@ -66,6 +66,13 @@ class Physics(Table):
         "disc's shear, full on particle noise and shocks)",
         choices=("none", "balsara", "reconstructed"),
     )
+    av_noise: float = param(
+        0.0,
+        "linear viscosity on the pair velocity left after a linear reconstruction to the midpoint "
+        "(the noise: 0 in any linear flow such as the disc's shear), on the pairs zeta acts on",
+        ge=0,
+        bf05=0,
+    )
     av_all_pairs: bool = param(True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)")
     kernel: str = param(
         "M4",

@@ -228,7 +228,7 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
         s.fsw,
     )
     recon = ph.av_switch == "reconstructed" and ph.av_beta > 0
-    if recon:  # the gas velocity gradients of the reconstructed beta term (forces.velocity_gradients)
+    if recon or ph.av_noise > 0:  # gas velocity gradients for the reconstruction (forces.velocity_gradients)
         if s.dvdx is None or len(s.dvdx) != n:
             s.dvdx = np.zeros((n, 9))
         velocity_gradients(
@@ -260,7 +260,8 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
         s.vsig,
         s.fsw,
         recon,
-        s.dvdx if recon else _NO_GRADIENTS,
+        float(ph.av_noise),
+        s.dvdx if recon or ph.av_noise > 0 else _NO_GRADIENTS,
     )
     if ph.omega_z > 0:
         s.acc[targets, 2] -= ph.omega_z**2 * p.pos[targets, 2]

@@ -67,6 +67,7 @@ def hydro_pair(
     kk,
     fsw,
     recon,
+    noise,
     dvdx,
 ):
     """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2):
@@ -74,7 +75,8 @@ def hydro_pair(
     approaches). Gas-gas: pressure with void fractions (BF05 12) and viscosity; gas-dust: the mixed pressure
     on either side (BF05 12, 15). m_i c(i, j) = m_j c(j, i): the pair forces are equal and opposite.
     With ``recon`` the beta term takes the reconstructed approach (:func:`reconstructed_vdotr`, from the
-    velocity gradients ``dvdx``, (n, 9) row-major) and f = 1."""
+    velocity gradients ``dvdx``, (n, 9) row-major) and f = 1; ``noise`` > 0 adds the linear term
+    -noise cbar mu* on the reconstructed approach (on the pairs the zeta term acts on)."""
     r = np.sqrt(r2)
     hi = h[i]
     hj = h[j]
@@ -99,10 +101,14 @@ def hydro_pair(
             mu = hbar * vdotr / (r2 + ETA2 * hbar * hbar)
             cbar = 0.5 * (cs[i] + cs[j])
             visc = -zeta * cbar * mu
+            mub = 0.0
+            if recon or noise > 0.0:
+                vrec = reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx)
+                mub = hbar * vrec / (r2 + ETA2 * hbar * hbar)
+                if noise > 0.0:
+                    visc -= noise * cbar * mub
             if vdotr < 0.0:
                 if recon:
-                    vrec = reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx)
-                    mub = hbar * vrec / (r2 + ETA2 * hbar * hbar)
                     visc += beta * mub * mub
                     sig = -mub
                 else:
@@ -127,19 +133,20 @@ def _project(dvdx, i, dx, dy, dz):
 
 @nb.njit(cache=True, inline="always")
 def reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx):
-    """The approach v_ij.r_ij (< 0) of a pair left after a linear reconstruction of both velocities to the
-    midpoint: vdotr - Phi (a_i + a_j) / 2 with a = r_ij.(grad v) r_ij and the van Leer limiter
-    Phi = 4 a_i a_j / (a_i + a_j)^2 (0 for slopes of opposite sign), clipped to [vdotr, 0]: in a linear
-    flow exactly 0, never more than the pair's own approach, symmetric in i and j."""
+    """The v_ij.r_ij of a pair left after a linear reconstruction of both velocities to the midpoint:
+    vdotr - Phi (a_i + a_j) / 2 with a = r_ij.(grad v) r_ij and the van Leer limiter
+    Phi = 4 a_i a_j / (a_i + a_j)^2 (0 for slopes of opposite sign), clipped to lie between 0 and vdotr:
+    in a linear flow exactly 0, never more than the pair's own, of its sign (so every term on it
+    dissipates), symmetric in i and j."""
     ai = _project(dvdx, i, dx, dy, dz)
     aj = _project(dvdx, j, dx, dy, dz)
     s = ai + aj
     p = ai * aj
     rec = 2.0 * p / s if p > 0.0 else 0.0  # Phi (a_i + a_j) / 2
     v = vdotr - rec
-    if v > 0.0:
-        return 0.0
-    return v if v > vdotr else vdotr
+    if vdotr < 0.0:
+        return 0.0 if v > 0.0 else (v if v > vdotr else vdotr)
+    return 0.0 if v < 0.0 else (v if v < vdotr else vdotr)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -219,6 +226,7 @@ def hydro_accel(
     vsig_max,
     fsw,
     recon,
+    noise,
     dvdx,
 ):
     """Accelerations of ``targets`` into ``acc``; also the largest viscous signal term per particle
@@ -226,7 +234,8 @@ def hydro_accel(
 
     ``rho_own`` is each particle's own-species density, ``pres`` the gas pressure (0 for dust),
     ``theta`` the gas void fraction at gas particles, ``fsw`` the switch value of the beta term per particle;
-    with ``recon`` the beta term is reconstructed from the velocity gradients ``dvdx`` instead.
+    with ``recon`` the beta term is reconstructed from the velocity gradients ``dvdx`` instead, and
+    ``noise`` > 0 adds the linear noise term (:func:`hydro_pair`).
     """
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
@@ -264,6 +273,7 @@ def hydro_accel(
                 kk,
                 fsw,
                 recon,
+                noise,
                 dvdx,
             )
             if sig > vmax:

@@ -98,7 +98,7 @@ def particle_timesteps(sim, rows: np.ndarray) -> np.ndarray:
         p.pos,
         p.species,
         float(ph.courant),
-        float(ph.zeta),
+        float(ph.zeta) + float(ph.av_noise),  # the noise term's linear signal speed adds to zeta's
         float(ph.av_beta),
         float(ph.force_factor),
         float(ph.explicit_drag_factor) * 3.0 if explicit else 0.0,

@@ -61,6 +61,7 @@ def _hydro(i, j, d, r2, a, kk, gradh):
         kk,
         a["fsw"],
         False,
+        0.0,
         np.zeros((1, 9)),
     )
 
