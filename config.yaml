@@ -17,10 +17,13 @@ disc:
   R0_au: 100.0           # au
   r_acc_au: 8.0          # au, accretion radius (BF05: 0.4 for R_in = 0.5)
   zeta: 0.1              # artificial viscosity (BF05's Murray term, all pairs)
-  av_beta: 1.0           # quadratic viscosity behind the switch: damps particle noise (BF05: 0)
-  av_switch: balsara     # balsara or none
+  av_beta: 0.0           # quadratic viscosity on approaching pairs (BF05: 0)
+  av_switch: balsara     # the beta term's switch: balsara, none or reconstructed
+  av_noise: 5.0          # linear viscosity on the particle noise, not on the shear (BF05: 0)
   pressure_corrected: false
   seed: 42
+  placement: quasi-random   # quasi-random or random
+  H_code: H              # vertical start: H (hydrostatic) or max (BF05: max(H, h))
 
 relax:
   duration: 8orbits      # BF05: 8 orbits at 100 au (~8000 yr)

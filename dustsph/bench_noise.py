@@ -65,60 +65,13 @@ def measure(sim) -> dict:
     return {f"{a:g}-{b:g}": r for (a, b), r in zip(diagnostics.NOISE_RANGES_AU, rows.values())}
 
 
-def viscous_alpha(sim, n_radii: int = 8) -> dict:
-    """The Shakura-Sunyaev alpha of the artificial viscosity as it acts in ``sim``, per radial range:
-    the viscous accelerations (the hydro accelerations of :func:`dustsph.forces.hydro_accel` minus those
-    with zeta = beta = 0) of the gas inside R exert no net torque on each other (central, equal and
-    opposite pair forces), so their torque T(R) is the one the disc outside exerts across R, and in a
-    Keplerian disc T = -3 pi R^2 nu Sigma Omega, alpha = nu Omega / c_s^2 = -T / (3 pi R^2 Sigma c_s^2).
-    Evaluated at ``n_radii`` log-spaced radii per range (Sigma from the gas mass within R (1 +- 0.1)) and
-    averaged; it includes what the noise does to the switch and to the pair velocities."""
-    import numpy as np
-
+def viscous_alpha(sim) -> dict:
+    """:func:`dustsph.diagnostics.viscous_alpha` per radial range of the noise table, keyed 'lo-hi' (au)."""
     from . import diagnostics, units
-    from .forces import hydro_accel
-    from .particles import GAS
 
-    s = sim.state
-    p = s.p
-    ph = sim.phys
-    targets = sim.all_rows()
-    vel = np.ascontiguousarray(p.vel)
-    acc = {}
-    grads = s.dvdx is not None and (ph.av_switch == "reconstructed" or ph.av_noise > 0)
-    for key, zeta, beta, noise in (("all", ph.zeta, ph.av_beta, ph.av_noise), ("pressure", 0.0, 0.0, 0.0)):
-        a = np.zeros((p.n, 3))
-        hydro_accel(
-            targets, sim.offs, sim.nbr, p.pos, vel, p.mass, p.h, p.species, sim.c.box, p.rho, s.pres, s.cs,
-            s.theta, 1.0 / sim.c.rho_int, zeta, beta, bool(ph.av_all_pairs), bool(ph.gradh), s.omega_h,
-            sim.c.kk, a, np.zeros(p.n), s.fsw, grads and ph.av_switch == "reconstructed", noise,
-            s.dvdx if grads else np.zeros((1, 9)),
-        )  # fmt: skip
-        acc[key] = a
-    g = p.species == GAS
-    av = (acc["all"] - acc["pressure"])[g]
-    x, y = p.pos[g, 0], p.pos[g, 1]
-    R = np.hypot(x, y)
-    torque = p.mass[g] * (x * av[:, 1] - y * av[:, 0])
-    order = np.argsort(R)
-    Rs, cum = R[order], np.cumsum(torque[order])
-    ms = np.cumsum(p.mass[g][order])
-    out = {}
-    for lo, hi in diagnostics.NOISE_RANGES_AU:
-        vals = []
-        for r_au in np.geomspace(lo, hi, n_radii + 2)[1:-1]:
-            r = units.au_to_code(r_au)
-            k = np.searchsorted(Rs, r)
-            if k == 0:
-                continue
-            a_, b_ = np.searchsorted(Rs, [0.9 * r, 1.1 * r])
-            if b_ - a_ < 10:
-                continue
-            sigma = (ms[b_ - 1] - ms[a_]) / (np.pi * ((1.1 * r) ** 2 - (0.9 * r) ** 2))
-            cs = float(ph.cs0) * (r / float(ph.R0)) ** (-float(ph.q))
-            vals.append(-cum[k - 1] / (3 * np.pi * r * r * sigma * cs * cs))
-        out[f"{lo:g}-{hi:g}"] = float(np.mean(vals)) if vals else None
-    return out
+    ranges = [(units.au_to_code(a), units.au_to_code(b)) for a, b in diagnostics.NOISE_RANGES_AU]
+    vals = diagnostics.viscous_alpha(sim, ranges)
+    return {f"{a:g}-{b:g}": v for (a, b), v in zip(diagnostics.NOISE_RANGES_AU, vals)}
 
 
 def run(settings, times_yr, n_gas: int = 25000, grain_size="10m", ic_path=None, threads: int = 2) -> dict:

@@ -71,7 +71,6 @@ class Physics(Table):
         "linear viscosity on the pair velocity left after a linear reconstruction to the midpoint "
         "(the noise: 0 in any linear flow such as the disc's shear), on the pairs zeta acts on",
         ge=0,
-        bf05=0,
     )
     av_all_pairs: bool = param(True, "linear viscosity also on receding pairs (Murray 1996 disc viscosity)")
     kernel: str = param(
@@ -85,10 +84,11 @@ class Physics(Table):
         "else BF05's averaged kernel",
     )
     h_from: str = param(
-        "all",
+        "species",
         "number density that sets h: 'all' (gas and dust together, BF05 eq. 9) or 'species' (each "
         "particle's own species: gas h from the gas, dust h from the dust; Laibe & Price 2012, Phantom)",
         choices=("all", "species"),
+        bf05="all",
     )
     hfact: float = param(1.2, "h = hfact n^-1/3 (about 58 neighbours)", gt=0)
     h_tol: float = param(1e-8, "relative tolerance of the h-n Newton-Raphson", gt=0)

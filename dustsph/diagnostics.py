@@ -140,3 +140,57 @@ def velocity_dispersion(pos, vel, cs, omega, ranges, cells_per_range: int = 16, 
             )
         out[(lo, hi)] = row
     return out
+
+
+def viscous_alpha(sim, ranges, n_radii: int = 8) -> list:
+    """The Shakura-Sunyaev alpha of the artificial viscosity as it acts in ``sim`` (right after a full
+    evaluation), per radial range (code lengths): the viscous accelerations (those of
+    :func:`dustsph.forces.hydro_accel` minus those with zeta = beta = av_noise = 0) of the gas inside R
+    exert no net torque on each other (central, equal and opposite pair forces), so their torque T(R) is
+    the one the disc outside exerts across R; in a Keplerian disc T = -3 pi R^2 nu Sigma Omega, so
+    alpha = nu Omega / c_s^2 = -T / (3 pi R^2 Sigma c_s^2). Evaluated at ``n_radii`` log-spaced radii per
+    range (Sigma from the gas mass within R (1 +- 0.1)) and averaged (None where the gas is too sparse):
+    the zeta term, the beta term with its switch and the noise term together, with what the particle noise
+    does to them. A measurement, unlike :func:`alpha_ss` and :func:`alpha_ss_beta`."""
+    from .forces import hydro_accel
+    from .particles import GAS
+
+    s = sim.state
+    p = s.p
+    ph = sim.phys
+    if sim.offs is None or len(sim.offs) != p.n + 1:
+        raise ValueError("viscous_alpha needs the neighbour lists of a full evaluation")
+    targets = sim.all_rows()
+    vel = np.ascontiguousarray(p.vel)
+    grads = s.dvdx is not None and (ph.av_switch == "reconstructed" or ph.av_noise > 0)
+    acc = []
+    for zeta, beta, noise in ((ph.zeta, ph.av_beta, ph.av_noise), (0.0, 0.0, 0.0)):
+        a = np.zeros((p.n, 3))
+        hydro_accel(
+            targets, sim.offs, sim.nbr, p.pos, vel, p.mass, p.h, p.species, sim.c.box, p.rho, s.pres, s.cs,
+            s.theta, 1.0 / sim.c.rho_int, zeta, beta, bool(ph.av_all_pairs), bool(ph.gradh), s.omega_h,
+            sim.c.kk, a, np.zeros(p.n), s.fsw, grads and ph.av_switch == "reconstructed", noise,
+            s.dvdx if grads else np.zeros((1, 9)),
+        )  # fmt: skip
+        acc.append(a)
+    g = p.species == GAS
+    av = (acc[0] - acc[1])[g]
+    x, y = p.pos[g, 0], p.pos[g, 1]
+    R = np.hypot(x, y)
+    order = np.argsort(R)
+    Rs = R[order]
+    cum = np.cumsum((p.mass[g] * (x * av[:, 1] - y * av[:, 0]))[order])
+    ms = np.cumsum(p.mass[g][order])
+    out = []
+    for lo, hi in ranges:
+        vals = []
+        for r in np.geomspace(lo, hi, n_radii + 2)[1:-1]:
+            k = np.searchsorted(Rs, r)
+            a_, b_ = np.searchsorted(Rs, [0.9 * r, 1.1 * r])
+            if k == 0 or b_ - a_ < 10:
+                continue
+            sigma = (ms[b_ - 1] - ms[a_]) / (np.pi * ((1.1 * r) ** 2 - (0.9 * r) ** 2))
+            cs = float(ph.cs0) * (r / float(ph.R0)) ** (-float(ph.q))
+            vals.append(-cum[k - 1] / (3 * np.pi * r * r * sigma * cs * cs))
+        out.append(float(np.mean(vals)) if vals else None)
+    return out

@@ -256,8 +256,9 @@ def _warn_overdamping(sim: Simulation, log) -> None:
 
 def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
-    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and
-    the
+    with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch) and
+    the alpha_SS of the whole artificial viscosity measured from its torque
+    (:func:`dustsph.diagnostics.viscous_alpha`), and the
     velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
     SPH disc is hot: its particle noise adds support and a noise viscosity; see docs/physics.md)."""
     ph = sim.phys
@@ -277,7 +278,9 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     sz = p.vel[gas, 2] / s.cs[gas]
     fsw = s.fsw[gas]
     rows = []
-    for a, b, sel in diagnostics.radial_bins(R):
+    bins = diagnostics.radial_bins(R)
+    measured = diagnostics.viscous_alpha(sim, [(a, b) for a, b, _ in bins])
+    for (a, b, sel), am in zip(bins, measured):
         hh = float(np.median(ratio[sel]))
         beta = ""
         if ph.av_beta > 0:
@@ -285,7 +288,9 @@ def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
             beta = f" + {diagnostics.alpha_ss_beta(ph.av_beta, f, hh):.2g} (beta, switch {f:.2f})"
         rows.append(
             f"R {units.code_to_au(a):.3g}-{units.code_to_au(b):.3g} au: h/H {hh:.2f}, "
-            f"alpha_SS {diagnostics.alpha_ss(ph.zeta, hh):.2g}{beta}, sigma_R/c_s {np.std(sR[sel]):.2f}, "
+            f"alpha_SS {diagnostics.alpha_ss(ph.zeta, hh):.2g}{beta}"
+            + ("" if am is None else f" (measured: {am:.2g})")
+            + f", sigma_R/c_s {np.std(sR[sel]):.2f}, "
             f"sigma_z/c_s {np.std(sz[sel]):.2f}{' UNRESOLVED' if hh > 1 else ''}"
         )
     unres = R[ratio > 1]

@@ -39,11 +39,12 @@ Phantom conventions followed (Phantom ``src/main/part.F90``, ``readwrite_dumps_c
 
 Differences a reader must know about:
 
-- dustsph's h follows the number density of gas AND dust together (BF05 eq. 9). SPLASH (and Phantom) derive a
-  particle's density as massoftype (hfact / h)^3, which therefore overestimates the density of a species by
-  n_all / n_species (about 2 where dust lies on the gas): use the ``rho`` column for particle densities.
-  Column
-  (projected) and cross-section renderings weight by m / rho and are not affected when ``rho`` is used.
+- dustsph's h follows the number density of each particle's own species by default (``h_from = species``,
+  as Phantom's), or of gas AND dust together with BF05's ``h_from = all`` (eq. 9). SPLASH (and Phantom) derive
+  a particle's density as massoftype (hfact / h)^3, which with BF05's h overestimates the density of a species
+  by n_all / n_species (about 2 where dust lies on the gas): use the ``rho`` column for particle densities.
+  Column (projected) and cross-section renderings weight by m / rho and are not affected when ``rho`` is
+  used.
 - Phantom's ieos 3 uses the SPHERICAL radius r; dustsph's c_s(R) uses the cylindrical R. They agree in the
   midplane and differ by (1 + z^2/R^2)^(-q/2) above it (< 0.1 % at z = H for H/R = 0.05).
 - The accreted and escaped records go to extra header entries ``maccr_gas``, ``maccr_dust``, ``mesc_gas``,
@@ -80,7 +81,7 @@ COLUMNS = {
     "vx": "velocity x [udist/utime]",
     "vy": "velocity y [udist/utime]",
     "vz": "velocity z [udist/utime]",
-    "h": "smoothing length [udist] (from the gas+dust number density, BF05 eq. 9)",
+    "h": "smoothing length [udist] (from the own species' number density, or the gas+dust one, BF05 eq. 9)",
     "m": "particle mass [umass]",
     "rho": "density of the particle's own species [umass/udist^3] (BF05 eq. 8)",
     "iorig": "dustsph particle id (stable across a run)",

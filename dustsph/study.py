@@ -30,6 +30,7 @@ MANAGED = {
     "zeta": "disc.zeta",
     "av_beta": "disc.av_beta",
     "av_switch": "disc.av_switch",
+    "av_noise": "disc.av_noise",
 }
 
 

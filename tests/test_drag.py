@@ -18,7 +18,17 @@ TS = 0.1
 
 
 def _box(
-    eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS, attach=0.1
+    eps,
+    br,
+    scheme,
+    dt_over_ts,
+    kernel="double-hump",
+    normalise=True,
+    vd0=1e-3,
+    offset=0.5,
+    ts=TS,
+    attach=0.1,
+    h_from="species",
 ):
     rate = (1 + eps) / ts if br else 1 / ts
     dt = dt_over_ts / rate
@@ -37,6 +47,7 @@ def _box(
             f"drag_normalise={normalise}",
             f"dust_offset={offset}",
             f"drag_attach={attach}",
+            f"h_from={h_from}",
         ],
     )
     return Simulation(snap), rate, dt
@@ -121,14 +132,25 @@ def test_dustybox_carried_grains_take_the_gas_velocity():
 
 
 @pytest.mark.parametrize(
-    "kernel,offset,expected",
-    [("double-hump", 0.5, 1.008), ("double-hump", 0.0, 0.971), ("W", 0.5, 0.995), ("W", 0.0, 0.63)],
+    "kernel,offset,h_from,expected",
+    [
+        ("double-hump", 0.5, "all", 1.008),
+        ("double-hump", 0.0, "all", 0.971),
+        ("W", 0.5, "all", 0.995),
+        ("W", 0.0, "all", 0.63),
+        ("double-hump", 0.5, "species", 1.004),
+        ("double-hump", 0.0, "species", 0.995),
+        ("W", 0.5, "species", 1.003),
+        ("W", 0.0, "species", 0.815),
+    ],
 )
-def test_unnormalised_drag_rates(kernel, offset, expected):
-    """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): W loses a
-    third
-    of the drag when dust sits on top of gas (BF05's injection), the double hump 3 %."""
-    sim, rate, dt = _box(1.0, False, "explicit", 0.02, kernel, normalise=False, offset=offset)
+def test_unnormalised_drag_rates(kernel, offset, h_from, expected):
+    """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): with h from
+    gas and dust together (BF05 eq. 9) W loses a third of the drag when dust sits on top of gas (BF05's
+    injection), the double hump 3 %; with h per species (each species' h from its own lattice, 1.26 times
+    larger) W loses 19 %, the double hump 0.5 % (measured 1.0059, 0.9686, 0.9933, 0.6311 and 1.0037, 0.9951,
+    1.0031, 0.8149)."""
+    sim, rate, dt = _box(1.0, False, "explicit", 0.02, kernel, normalise=False, offset=offset, h_from=h_from)
     rec, dv0 = _evolve(sim, rate, dt, 1.0)
     measured = -np.log(rec[-1, 1] / dv0) / (rate * rec[-1, 0])
     assert measured == pytest.approx(expected, abs=0.01)

@@ -57,9 +57,10 @@ Differences between the codes a user must know (also in docs/phantom.md):
   2 m_p / sigma_H2 (sigma_H2 = 2.367e-15 cm^2), is below 4 s / 9; dustsph's lambda = m_H2 / (sigma rho_g)
   with sigma = 2e-15 cm^2.
 - Phantom's ``ieos`` 3 uses the spherical radius r, dustsph the cylindrical R (equal in the midplane).
-- Phantom's h follows each species' own density, dustsph's the number density of gas and dust together (BF05
-  eq. 9); Phantom recomputes h at start-up. The dusty-disc build uses the M6 quintic kernel (hfact 1.0)
-  unless built with ``KERNEL=cubic`` (BF05's M4, hfact 1.2).
+- Phantom's h follows each species' own density, as dustsph's by default (``h_from = species``; BF05's
+  ``h_from = all``: the number density of gas and dust together, eq. 9); Phantom recomputes h at start-up.
+  The dusty-disc build uses the M6 quintic kernel (hfact 1.0) unless built with ``KERNEL=cubic`` (BF05's M4,
+  hfact 1.2).
 """
 
 from __future__ import annotations

@@ -319,6 +319,13 @@ def not_carried(snapshot, kernel: str = "quintic") -> list[str]:
         notes.append(f"box = {phys['box']}: periodic boundaries need a Phantom build with PERIODIC=yes")
     if phys.get("av_switch", "none") != "none" and float(phys.get("av_beta", 0.0)):
         notes.append(f"av_switch = {phys['av_switch']}: Phantom applies beta to every approaching pair")
+    if float(phys.get("av_noise", 0.0)):
+        notes.append(
+            f"av_noise = {phys['av_noise']}: Phantom has no viscosity on the reconstructed pair velocities "
+            "(its alpha acts on the whole pair velocity)"
+        )
+    if phys.get("h_from", "species") == "all":
+        notes.append("h_from = all: Phantom's h follows each species' own density")
     ours = phys.get("kernel", "M4")
     if (ours, kernel) == ("M4", "quintic"):
         notes.append(

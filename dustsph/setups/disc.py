@@ -1,18 +1,21 @@
 """The BF05 gas disc (BF05 section 4; PHYSICS.md section 1).
 
 Sigma = Sigma_0 (R/R0)^-p from R_in to R_out, sampled exactly by inverting the enclosed mass
-M(<R) ~ R^(2-p) (random, seeded: no lattice, no rings); vertically Gaussian with H_code = max(H, h_est), where
-H = c_s / Omega and h_est = hfact^1.5 (m sqrt(2 pi) / Sigma)^(1/2) is the smoothing length a Gaussian layer of
-that thickness would have (BF05 section 3.5: the disc is unresolved where h > H); locally isothermal
-c_s = cs0 (R/R0)^-q with cs0 = (H/R)_0 v_K(R0); Keplerian rotation v = sqrt(G M / R) (BF05), or optionally
-corrected for the midplane pressure gradient, v_phi^2 = v_K^2 - c_s^2 (p + q + 3/2).
+M(<R) ~ R^(2-p), with azimuth and height from a Halton sequence (``placement = quasi-random``, shifted by the
+seed: the local density of a random draw fluctuates by ~1/sqrt(neighbours), which the start converts into
+particle noise) or from independent random draws (``random``); vertically Gaussian with H = c_s / Omega
+(``H_code = H``, hydrostatic) or, BF05's choice (section 3.5: the disc is unresolved where h > H), with
+H_code = max(H, h_est), h_est = hfact^1.5 (m sqrt(2 pi) / Sigma)^(1/2) the smoothing length a Gaussian layer
+of that thickness would have, which starts the unresolved disc out of vertical equilibrium (it breathes);
+locally isothermal c_s = cs0 (R/R0)^-q with cs0 = (H/R)_0 v_K(R0); Keplerian rotation v = sqrt(G M / R)
+(BF05), or optionally corrected for the midplane pressure gradient, v_phi^2 = v_K^2 - c_s^2 (p + q + 3/2).
 
-Viscosity: BF05's Murray (1996) term zeta on all pairs, plus by default a quadratic term beta = 1 behind
-Balsara's switch (a deliberate change from BF05, measured in docs/physics.md): with beta = 0 the
-low-resolution disc's particles keep a velocity dispersion of 0.6-0.8 c_s, whose asymmetric drift spoils the
-rotation curve; the switched beta term brings it to 0.3-0.4 c_s without most of the shear viscosity an
-unswitched beta adds.
-``av_beta=0`` gives BF05's scheme.
+Viscosity: BF05's Murray (1996) term zeta on all pairs, plus by default the noise viscosity ``av_noise`` (a
+linear term on the pair velocities left after a linear reconstruction, zero in the disc's smooth shear;
+a deliberate change from BF05, measured in docs/physics.md, Particle noise): with BF05's viscosity alone
+the low-resolution disc's particles keep a velocity dispersion of 0.5-1 c_s.
+``av_noise=0 H_code=max placement=random`` and the physics ``h_from=all`` give BF05's scheme; the disc's
+viscosity before issue 26 was ``av_noise=0 av_beta=1`` (beta behind Balsara's switch).
 """
 
 from __future__ import annotations
@@ -56,25 +59,38 @@ class Params(Table):
     )
     zeta: float = param(0.1, "artificial viscosity parameter zeta (BF05's name for alpha)", ge=0, le=10)
     av_beta: float = param(
-        1.0, "quadratic viscosity beta on approaching pairs, damps the particle noise", ge=0, le=10, bf05=0
+        0.0,
+        "quadratic viscosity beta on approaching pairs (before issue 26 the disc used 1 behind Balsara's "
+        "switch against the particle noise; av_noise does that better)",
+        ge=0,
+        le=10,
     )
     av_switch: str = param(
         "balsara",
-        "switch on the beta term: 'balsara' (off in smooth shear flow) or 'none' (beta everywhere)",
+        "switch on the beta term: 'balsara' (off in smooth shear flow), 'none' (beta everywhere) or "
+        "'reconstructed' (beta on the approach left after a linear reconstruction)",
         choices=("balsara", "none", "reconstructed"),
+    )
+    av_noise: float = param(
+        5.0,
+        "linear viscosity on the pair velocity left after a linear reconstruction to the pair's midpoint: "
+        "damps the particle noise, not the disc's shear (docs/physics.md, Particle noise)",
+        ge=0,
+        le=10,
+        bf05=0,
     )
     pressure_corrected: bool = param(
         False, "start with pressure-corrected instead of Keplerian rotation", bf05=False
     )
     seed: int = param(42, "random seed of the particle placement", ge=0)
     placement: str = param(
-        "random",
+        "quasi-random",
         "particle placement: 'random' (independent draws) or 'quasi-random' (a Halton sequence in "
         "enclosed mass, azimuth and the vertical Gaussian's cumulative, shifted by the seed)",
         choices=("random", "quasi-random"),
     )
     H_code: str = param(
-        "max",
+        "H",
         "vertical start: 'max' (Gaussian of H_code = max(H, h), BF05 section 3.5) or 'H' (the hydrostatic "
         "Gaussian of H everywhere, as Phantom)",
         choices=("max", "H"),
@@ -181,6 +197,7 @@ def build(prm, physics):
         zeta=prm["zeta"],
         av_beta=prm["av_beta"],
         av_switch=prm["av_switch"],
+        av_noise=prm["av_noise"],
     )
     parts = Particles(pos, vel, np.full(N, m), h, np.full(N, GAS, np.int8), np.arange(N))
     unresolved = float(np.mean(h_est > H))

@@ -72,7 +72,7 @@ if config["initial_gas"]["file"]:
         params:
             infile=lambda wildcards, input: f"--infile {input.infile[0]}" if input.infile else "",
             settings=lambda wildcards: set_args(
-                {k: config["disc"][k] for k in ("zeta", "av_beta", "av_switch")} | config["physics"]),
+                {k: config["disc"][k] for k in ("zeta", "av_beta", "av_switch", "av_noise")} | config["physics"]),
             prov=provenance_arg("relax", "import_gas"),
             stamp=PROVENANCE_SCRIPT,
         threads: 1

@@ -74,7 +74,7 @@ properties:
   initial_gas:
     description: >
       a relaxed gas disc to start the dust runs from, in place of setup_gas and relax_gas (rule import_gas:
-      dustsph import --gas-only, with disc.zeta, disc.av_beta, disc.av_switch and physics applied;
+      dustsph import --gas-only, with disc.zeta, disc.av_beta, disc.av_switch, disc.av_noise and physics applied;
       docs/phantom.md); off by default
     type: object
     additionalProperties: false
