@@ -1,6 +1,6 @@
 """Fingerprints of the final states of four reference runs, to show that a change is bitwise neutral.
 
-    python benchmarks/bitwise.py OUTDIR [--cases disc,tiny,dustybox,settling] [--json FILE]
+    python benchmarks/bitwise.py OUTDIR [--cases disc,tiny,dustybox,settling] [--json FILE] [--set K=V ...]
 
 Runs, through the command line (stable across restructurings), from fresh initial conditions in OUTDIR:
 
@@ -9,6 +9,10 @@ Runs, through the command line (stable across restructurings), from fresh initia
 - ``tiny``: the workflow's tiny study (``tests/workflow/tiny.yaml``: relaxation and two grain sizes);
 - ``dustybox``: DUSTYBOX with backreaction (constant K);
 - ``settling``: a settling column of 100 um grains for 0.5 / Omega.
+
+``--set KEY=VALUE`` (repeatable) adds a set-up or physics parameter to every case that has it (set-up keys
+only to the set-ups that know them; for ``tiny`` through an overlay of the study's ``disc`` and ``physics``
+blocks): to compare a branch whose defaults changed with its old choices selected against the old code.
 
 Prints one SHA-256 per case over every particle dataset (gas, dust and restart arrays), the time and the
 step of the final snapshot. Compare two code versions by running this with each on PYTHONPATH
@@ -31,6 +35,48 @@ import h5py
 import numpy as np
 
 CASES = ("disc", "tiny", "dustybox", "settling")
+SETTINGS: list[str] = []  # --set KEY=VALUE of the command line
+
+
+def _sets(problem: str) -> list[str]:
+    """``--set`` arguments of SETTINGS for a ``dustsph setup`` of ``problem``: the keys of its own table, and
+    the physics keys that no set-up table has (a set-up's viscosity keys are that set-up's choice)."""
+    import dataclasses
+
+    from dustsph import setups
+    from dustsph.config import Physics
+
+    def keys(table):
+        return {f.name for f in dataclasses.fields(table)}
+
+    own = keys(setups.get(problem).Params)
+    anywhere = set().union(*(keys(setups.get(q).Params) for q in setups.PROBLEMS))
+    phys = keys(Physics)
+    out = []
+    for item in SETTINGS:
+        key = item.split("=", 1)[0]
+        if key in own or (key in phys and key not in anywhere):
+            out += ["--set", item]
+    return out
+
+
+def _study_overlay(path: Path) -> Path:
+    """A config overlay with SETTINGS in the study's ``disc`` (the disc's keys) and ``physics`` blocks."""
+    import dataclasses
+
+    import yaml
+
+    from dustsph.config import Physics, parse_setting
+    from dustsph.setups import disc
+
+    own = {f.name for f in dataclasses.fields(disc.Params)}
+    blocks: dict = {"disc": {}, "physics": {}}
+    for item in SETTINGS:
+        key, text = item.split("=", 1)
+        table = disc.Params if key in own else Physics
+        blocks["disc" if key in own else "physics"][key] = parse_setting(table, key, text)
+    path.write_text(yaml.safe_dump(blocks))
+    return path
 
 
 def fingerprint(path: Path) -> str:
@@ -70,6 +116,7 @@ def case_disc(out: Path) -> Path:
         "H_over_R=0.05",
         "--set",
         "seed=42",
+        *_sets("disc"),
         "--force",
         "-o",
         out / "disc_gas.h5",
@@ -105,6 +152,7 @@ def case_tiny(out: Path) -> list[Path]:
             "2",
             "--configfile",
             str(repo / "tests/workflow/tiny.yaml"),
+            *([str(_study_overlay(out / "overlay.yaml"))] if SETTINGS else []),
             "--config",
             f"results={work}/results",
             "--directory",
@@ -130,6 +178,7 @@ def case_dustybox(out: Path) -> Path:
         "dust_to_gas=1",
         "--set",
         "K=2",
+        *_sets("dustybox"),
         "--force",
         "-o",
         out / "box_ic.h5",
@@ -158,6 +207,7 @@ def case_settling(out: Path) -> Path:
         "grain_size_cm=0.01",
         "--set",
         "n_xy=8",
+        *_sets("settling"),
         "--force",
         "-o",
         out / "settle_ic.h5",
@@ -182,7 +232,9 @@ def main(argv=None) -> int:
     ap.add_argument("outdir")
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--json", help="also write the fingerprints to this file")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="see the docstring")
     args = ap.parse_args(argv)
+    SETTINGS[:] = args.set
     out = Path(args.outdir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     result = {}

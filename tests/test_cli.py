@@ -187,7 +187,7 @@ def test_atomic_write_leaves_no_corrupt_file(tmp_path, monkeypatch):
         (["setup", "disc", "--set", "R_in_au=400"], "R_in_au = 400 must be smaller than R_out_au = 300"),
         (
             ["setup", "disc", "--set", "av_switch=cullen"],
-            "av_switch='cullen' is not allowed: expected one of balsara, none",
+            "av_switch='cullen' is not allowed: expected one of balsara, none, reconstructed",
         ),
         (
             ["setup", "disc", "--set", "av_beta=-1"],
