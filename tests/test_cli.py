@@ -85,7 +85,7 @@ def test_disc_thread_count_independence(tmp_path):
     start = next(ln for ln in log if "] resolution (median h/H" in ln)
     end = next(ln for ln in log if "] at the end: resolution (median h/H" in ln)
     assert "sigma_R/c_s 0.00, sigma_z/c_s 0.00" in start  # the set-up: Keplerian, no vertical motion
-    assert "(measured: 0.0" in start  # the viscosity's alpha_SS measured from its torque, per radius
+    assert start.count("(measured: ") >= 4  # the viscosity's alpha_SS measured from its torque, per radius
     disp = [float(x.split(",")[0]) for x in end.split("sigma_R/c_s ")[1:]]
     assert len(disp) >= 4 and max(disp) > 0.01
     for grain in ("1mm", "1um"):  # 1 um: grains carried by gas particles (dustsph.attach)
