@@ -5,8 +5,8 @@ orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mas
 5 % in every radial bin where the gas is resolved (median h < H), populated (>= 200 particles), and where the
 comparison can resolve 5 % at all: the realisation noise of the bin, the RMS change of its Sigma over three
 block-step runs from the same IC scaled by 1 +- 1e-12 and 1 + 2e-12, below half the tolerance. Slow: 4 min
-on 2 threads per viscosity: BF05's (zeta = 0.1, beta = 0) and the disc's default (beta = 1 behind Balsara's
-switch).
+on 2 threads per viscosity: BF05's (zeta = 0.1, beta = 0, no noise viscosity) and the disc's default (the
+noise viscosity av_noise = 5; before issue 26 beta = 1 behind Balsara's switch, the numbers below).
 
 Why the noise criterion (measured 2026-12-17, BF05's viscosity): the 1 mm grains clump at 40-90 au within the
 orbit, chaotically: the 1e-12 rescalings alone change the block run's dust Sigma by up to 4.6, 3.2, 13.9,
@@ -74,7 +74,7 @@ def _sigma(sim, edges):
 
 @pytest.mark.parametrize("viscosity", ["bf05", "disc-default"])
 def test_block_steps_match_global_steps(viscosity):
-    physics = {"av_beta": 0.0} if viscosity == "bf05" else {}
+    physics = {"av_beta": 0.0, "av_noise": 0.0} if viscosity == "bf05" else {}
     snap = add_dust(
         setups.make("disc", ["N_gas=8000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]), "1mm"
     )
