@@ -6,9 +6,9 @@ gas partners' half-kicked velocities. That mean leans toward the denser side, so
 part of the pressure acceleration that holds the gas at its own height, and falls through the gas by
 ~(1 - f) a_P dt^2 / 2 per step: a numerical stopping time ~ (1 - f) dt / 2 that, for 1 um grains in the
 BF05 disc (Omega dt ~ 0.2, f ~ 0.6, Omega t_s ~ 1e-3), is tens of times the physical one (measured:
-docs/physics.md). Here such a grain instead moves with one
-gas particle, its carrier (the nearest gas neighbour when it is attached), plus the terminal drift of the
-TVA (Youdin & Goodman 2005; Price & Laibe 2015):
+docs/physics.md). Here such a grain instead moves with one gas particle, its carrier (the nearest gas
+neighbour when it is attached), plus the terminal drift of the TVA (Youdin & Goodman 2005; Price & Laibe
+2015):
 
     x_d = x_c + delta,    d delta / dt = w,    v_d = v_c + w,    w = t_s (a_d - a_c),
 

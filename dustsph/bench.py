@@ -1,7 +1,6 @@
 """``dustsph bench``: time of each phase per step (neighbours, density, forces, drag, gravity), particle
-updates
-per second and neighbour pairs per second, for a uniform box and a BF05-like disc (Sigma ~ R^-1.5 from 0.5
-to 300 au, h spanning a factor ~1000), at 1 and 2 threads. numba compilation is done first on a small
+updates per second and neighbour pairs per second, for a uniform box and a BF05-like disc (Sigma ~ R^-1.5 from
+0.5 to 300 au, h spanning a factor ~1000), at 1 and 2 threads. numba compilation is done first on a small
 problem and reported apart, so it never enters the timings.
 """
 

@@ -1,10 +1,8 @@
 """``dustsph bench disc``: time to solution on BF05's disc, the configuration of the production-code reference
-in
-the speed issue (Phantom 2026.0.1 on this machine kind: two-fluid dust, explicit drag, individual steps):
+in the speed issue (Phantom 2026.0.1 on this machine kind: two-fluid dust, explicit drag, individual steps):
 
 25 000 gas + 25 000 dust particles (1 mm grains of 1 g/cm^3 on top of the gas), Sigma ~ R^-1.5 and c_s ~
-R^-0.375,
-H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved from the set-up (no
+R^-0.375, H/R = 0.05 at 100 au, M_disc = 0.01 M_sun with 1 % dust, R_out = 300 au, evolved from the set-up (no
 relaxation)
 
 - R_in = 5 au for 100 yr (reference: 113 s wall on 2 threads, 4.9 million particle updates, 22 500 updates per
@@ -15,16 +13,15 @@ relaxation)
 A particle update is one particle receiving new density and forces at its own step. Each case runs in a fresh
 process (so that its peak RSS is its own) after numba's compilation, done on a small disc first and reported
 apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak
-RSS,
-and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top level
-(``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``)
-and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` holds the parallel efficiency
-of a trivially parallel compute loop and of a random gather on this machine (:func:`machine_ceiling`), the
-bound of any code's loops here. Each case also gives the cost of one orbit at 100 au (``orbit_100au``:
-substeps,
-particle updates, wall time), measured when the run covers 1000 yr and scaled from the run otherwise.
-With ``--repeat N`` every case runs N times (the thread counts alternating) and the fastest run is reported,
-the walls of all under ``wall_s_runs``: on a shared machine the fastest is the least disturbed.
+RSS, and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top
+level (``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``,
+``simulated_yr``) and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` holds the
+parallel efficiency of a trivially parallel compute loop and of a random gather on this machine
+(:func:`machine_ceiling`), the bound of any code's loops here. Each case also gives the cost of one orbit at
+100 au (``orbit_100au``: substeps, particle updates, wall time), measured when the run covers 1000 yr and
+scaled from the run otherwise. With ``--repeat N`` every case runs N times (the thread counts alternating) and
+the fastest run is reported, the walls of all under ``wall_s_runs``: on a shared machine the fastest is the
+least disturbed.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """Dust injection (BF05 section 4): dust particles on top of the gas particles, same velocities.
 
 The dust mass is a fraction ``dust_fraction`` of the total (gas + dust) mass (BF05: 1 %), shared equally by
-one
-dust particle per gas particle; grain radius and intrinsic density go to the snapshot's dust attributes.
+one dust particle per gas particle; grain radius and intrinsic density go to the snapshot's dust attributes.
 """
 
 from __future__ import annotations

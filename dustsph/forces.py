@@ -16,8 +16,8 @@ the pair's mean switch value (f_a + f_b) / 2: 1 without a switch, or Balsara's (
 f_a = |div v|_a / (|div v|_a + |curl v|_a + 1e-4 c_a / h_a) (``av_switch = balsara``), which is ~0 in a smooth
 shear flow, so that the beta term damps particle noise and shocks while adding little to the disc's shear
 viscosity (unswitched it adds alpha_SS ~ beta (h/H)^2 / 25, Lodato & Price 2010: 4-8 times BF05's zeta
-term at h ~ H for beta = 1-2).
-Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
+term at h ~ H for beta = 1-2). Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag
+lives in :mod:`dustsph.drag`.
 """
 
 from __future__ import annotations

@@ -8,8 +8,7 @@
   mass) as a dustsph snapshot (:func:`dustsph.phantom.read_dump`), e.g. a disc relaxed with Phantom that
   starts a dustsph study.
 - :func:`to_sarracen`: gas and dust as :class:`sarracen.SarracenDataFrame` objects (Phantom conventions), so
-that
-  ``sarracen.render``, ``sarracen.disc.surface_density``, ``azimuthal_average`` etc. run on dustsph data.
+  that ``sarracen.render``, ``sarracen.disc.surface_density``, ``azimuthal_average`` etc. run on dustsph data.
 
 sarracen is optional (``pip install 'dustsph[interop]'``); it is imported only when these functions run.
 
@@ -21,13 +20,13 @@ Phantom conventions followed (Phantom ``src/main/part.F90``, ``readwrite_dumps_c
 - ONE mass per type (``massoftype``, ``massoftype_7``): a species whose particles differ in mass cannot be
   written (ValueError);
 - header: ``time``, ``hfact``, ``alpha`` (= BF05's zeta), ``C_cour``, ``tolh``, ``grainsize`` and
-``graindens``
-  in CODE units (cm / udist, g cm^-3 / (umass / udist^3)), ``udist`` = 100 au and ``umass`` = 1 M_sun (cgs,
-  as dustsph's), ``utime`` from G = 1 in PHANTOM's gravitational constant (:data:`dustsph.phantom.UTIME_S`,
-  1.69e-4 longer than dustsph's: Phantom's star and sink need G = 1 to 1e-12; every code-unit number is the
-  same in both codes), ``umagfd``; ``ieos`` = 3 (locally isothermal, c_s^2 = polyk r^(-2 qfacdisc)) with
-  ``RK2 = 1.5 polyk``, ``qfacdisc = q``, or ``ieos`` = 1 (isothermal, c_s^2 = polyk) for an isothermal run;
-  ``idtmax_n``, ``idtmax_frac``, ``idumpfile``, ``cs_min``, ``mtot_in``, which Phantom's reader looks for;
+  ``graindens`` in CODE units (cm / udist, g cm^-3 / (umass / udist^3)), ``udist`` = 100 au and ``umass`` = 1
+  M_sun (cgs, as dustsph's), ``utime`` from G = 1 in PHANTOM's gravitational constant
+  (:data:`dustsph.phantom.UTIME_S`, 1.69e-4 longer than dustsph's: Phantom's star and sink need G = 1 to
+  1e-12; every code-unit number is the same in both codes), ``umagfd``; ``ieos`` = 3 (locally isothermal,
+  c_s^2 = polyk r^(-2 qfacdisc)) with ``RK2 = 1.5 polyk``, ``qfacdisc = q``, or ``ieos`` = 1 (isothermal,
+  c_s^2 = polyk) for an isothermal run; ``idtmax_n``, ``idtmax_frac``, ``idumpfile``, ``cs_min``, ``mtot_in``,
+  which Phantom's reader looks for;
 - arrays: ``x, y, z, vx, vy, vz`` (float64), ``h`` (float32, Phantom's real*4, where SPLASH looks for it),
   ``alpha`` (float32, zeta), ``itype`` (int8), ``iorig`` (int64: the dustsph particle id), plus ``rho``
   (float64, the density of the particle's own species, BF05 eq. 8), which Phantom does not write: sarracen
@@ -42,8 +41,7 @@ Differences a reader must know about:
 - dustsph's h follows the number density of gas AND dust together (BF05 eq. 9). SPLASH (and Phantom) derive a
   particle's density as massoftype (hfact / h)^3, which therefore overestimates the density of a species by
   n_all / n_species (about 2 where dust lies on the gas): use the ``rho`` column for particle densities.
-  Column
-  (projected) and cross-section renderings weight by m / rho and are not affected when ``rho`` is used.
+  Column (projected) and cross-section renderings weight by m / rho and are not affected when ``rho`` is used.
 - Phantom's ieos 3 uses the SPHERICAL radius r; dustsph's c_s(R) uses the cylindrical R. They agree in the
   midplane and differ by (1 + z^2/R^2)^(-q/2) above it (< 0.1 % at z = H for H/R = 0.05).
 - The accreted and escaped records go to extra header entries ``maccr_gas``, ``maccr_dust``, ``mesc_gas``,

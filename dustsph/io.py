@@ -2,14 +2,13 @@
 
 Root attributes: ``schema`` ('dustsph-snapshot'), ``schema_version``, ``time`` (code units), ``step``,
 ``umass_g``, ``udist_cm``, ``utime_s``, ``dustsph_version``, ``config`` (the run's resolved configuration,
-JSON), ``accreted_mass`` and ``escaped_mass`` (code units, [gas, dust]), ``accreted_count``,
-``escaped_count`` ([gas, dust]), ``initial_mass`` ([gas, dust]), ``t_inject`` (the dust injection time, code
-units; absent without dust; schema 2: version 1 files kept it in the configuration, from where it is read).
-Groups ``gas`` and ``dust`` (dust absent before injection), each with datasets ``position`` (N,3),
-``velocity`` (N,3), ``mass`` (N), ``smoothing_length`` (N), ``density`` (N), ``id`` (N, int64).
-Dust group attributes: ``grain_size_cm``, ``grain_density_gcc``.
-Files are written atomically (:mod:`dustsph.atomic`), so a killed writer never leaves a half-written file
-under the final name; a reader rejects files of another schema.
+JSON), ``accreted_mass`` and ``escaped_mass`` (code units, [gas, dust]), ``accreted_count``, ``escaped_count``
+([gas, dust]), ``initial_mass`` ([gas, dust]), ``t_inject`` (the dust injection time, code units; absent
+without dust; schema 2: version 1 files kept it in the configuration, from where it is read). Groups ``gas``
+and ``dust`` (dust absent before injection), each with datasets ``position`` (N,3), ``velocity`` (N,3),
+``mass`` (N), ``smoothing_length`` (N), ``density`` (N), ``id`` (N, int64). Dust group attributes:
+``grain_size_cm``, ``grain_density_gcc``. Files are written atomically (:mod:`dustsph.atomic`), so a killed
+writer never leaves a half-written file under the final name; a reader rejects files of another schema.
 """
 
 from __future__ import annotations

@@ -7,21 +7,19 @@ bounding box and the largest h inside, so one structure answers both queries:
 - symmetric: all j with r_ij < 2 max(h_i, h_j) (used by force and drag loops, so that every pair is seen
   from both sides and pair terms are antisymmetric).
 
-Results are compact CSR arrays (``offs`` of length N+1 and ``nbr``). The production path walks the tree
-once per *group* of targets that share a leaf (:func:`group_candidates`), collecting the
-candidates of the group's bounding box, and then tests each target against its group's candidates
-(:func:`select_pairs`): ~LEAF times fewer walks than one per particle, and the same lists in the same order
-(tested). :func:`gather` and :func:`symmetric` are the same walk with groups of one. The tree is built
-serially, each walk is serial and groups run in parallel, so the lists and their order depend only on the
-positions and h, never on the number of threads. Block time steps keep the tree between substeps:
-:meth:`Tree.move` marks the node boxes for a refit to the moved particles (done with the next refit of
-the per-node h, subtree by subtree in parallel), :meth:`Tree.remove` drops accreted ones. The lists hold
-int32 indices (half the memory traffic of every pair loop that reads them).
-The simulation keeps the particles in Morton order (:func:`spatial_order`), so that the neighbours of a
-particle sit close to it in memory.
-Periodic boxes: ``box[k] > 0`` makes axis k periodic with that period (minimum image; requires 2h < box/2).
-Unlike BF05's single grid of small cells (section 3.2), the tree's cost does not degrade when h spans a
-factor 1000 across the disc.
+Results are compact CSR arrays (``offs`` of length N+1 and ``nbr``). The production path walks the tree once
+per *group* of targets that share a leaf (:func:`group_candidates`), collecting the candidates of the group's
+bounding box, and then tests each target against its group's candidates (:func:`select_pairs`): ~LEAF times
+fewer walks than one per particle, and the same lists in the same order (tested). :func:`gather` and
+:func:`symmetric` are the same walk with groups of one. The tree is built serially, each walk is serial and
+groups run in parallel, so the lists and their order depend only on the positions and h, never on the number
+of threads. Block time steps keep the tree between substeps: :meth:`Tree.move` marks the node boxes for a
+refit to the moved particles (done with the next refit of the per-node h, subtree by subtree in parallel),
+:meth:`Tree.remove` drops accreted ones. The lists hold int32 indices (half the memory traffic of every pair
+loop that reads them). The simulation keeps the particles in Morton order (:func:`spatial_order`), so that the
+neighbours of a particle sit close to it in memory. Periodic boxes: ``box[k] > 0`` makes axis k periodic with
+that period (minimum image; requires 2h < box/2). Unlike BF05's single grid of small cells (section 3.2), the
+tree's cost does not degrade when h spans a factor 1000 across the disc.
 """
 
 from __future__ import annotations

@@ -85,8 +85,7 @@ def settling_grain(z0, times, ts0, H, omega, dt=1e-3):
     its finite-St corrections (to first order z' = -omega^2 t_s z / (1 - St^2 (1 + z^2/H^2)), St = omega t_s:
     t_s grows along the path), the damped oscillation of weak drag. Classical RK4 with steps of at most
     dt / omega (1/60 of the smallest t_s for ts0 omega >= 0.06; halving it changes z and v by < 1e-10
-    relative).
-    Returns [(z, v)] at the given (increasing) times."""
+    relative). Returns [(z, v)] at the given (increasing) times."""
     y = np.array([np.asarray(z0, dtype=float), np.zeros(len(z0))])
 
     def f(y):

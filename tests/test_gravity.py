@@ -1,6 +1,5 @@
 """Star gravity: a test particle on an e = 0.5 orbit keeps energy and angular momentum to 1e-4 over 100
-orbits,
-with the exact Kepler drift (default, any step) and BF05's sub-cycled leapfrog (a fixed step)."""
+orbits, with the exact Kepler drift (default, any step) and BF05's sub-cycled leapfrog (a fixed step)."""
 
 import numpy as np
 import pytest

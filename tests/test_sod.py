@@ -2,12 +2,10 @@
 
 Resolution: 100 particles along the left half (dx = 0.01), 8 x 8 across; rho_L = 1, rho_R = 0.25, c_s = 1;
 zeta = 1, beta = 2. Measured: L1(rho) = 2.3 % of rho_L at t = 0.2 over |x| < 0.5 (limit 5 %) with the global
-step
-and with block steps, 2.0 % with block steps and the grad-h pressure force. The step limits across this tube
-differ by less than 2x, and block cycles are anchored at the smallest step, so here all particles share one
-bin
-and block steps reproduce the global step (560 000 updates each); several bins are exercised by the disc
-tests.
+step and with block steps, 2.0 % with block steps and the grad-h pressure force. The step limits across this
+tube differ by less than 2x, and block cycles are anchored at the smallest step, so here all particles share
+one bin and block steps reproduce the global step (560 000 updates each); several bins are exercised by the
+disc tests.
 """
 
 import numpy as np

@@ -1,8 +1,7 @@
 """Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas
-written
-out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac trace),
-the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that is NaN
-(or not positive) stops the run naming the particle."""
+written out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac
+trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that
+is NaN (or not positive) stops the run naming the particle."""
 
 import numpy as np
 import pytest

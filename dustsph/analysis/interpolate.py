@@ -84,8 +84,7 @@ def _w_np(q, kk: int):
 
 def _build_column_tables(kk: int, n: int = _NTAB):
     """F0(q) = int_-inf^inf w(sqrt(q^2+t^2)) dt and F2(q) = int t^2 w(...) dt on [0, support], by
-    Gauss-Legendre
-    on the pieces between the kernel's break points."""
+    Gauss-Legendre on the pieces between the kernel's break points."""
     qmax = support(kk)
     q = np.linspace(0.0, qmax, n)
     x, wgl = np.polynomial.legendre.leggauss(40)

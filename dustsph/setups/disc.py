@@ -11,8 +11,7 @@ Viscosity: BF05's Murray (1996) term zeta on all pairs, plus by default a quadra
 Balsara's switch (a deliberate change from BF05, measured in docs/physics.md): with beta = 0 the
 low-resolution disc's particles keep a velocity dispersion of 0.6-0.8 c_s, whose asymmetric drift spoils the
 rotation curve; the switched beta term brings it to 0.3-0.4 c_s without most of the shear viscosity an
-unswitched beta adds.
-``av_beta=0`` gives BF05's scheme.
+unswitched beta adds. ``av_beta=0`` gives BF05's scheme.
 """
 
 from __future__ import annotations

@@ -4,9 +4,8 @@
 The gas is a cubic lattice (n_xy x n_xy x n_z, one spacing in every direction) out to +-z_max_H H whose
 particle masses follow the Gaussian, so h is uniform and the column is resolved at all heights (h from the
 number density, BF05 eq. 9, copes with the unequal masses). Epstein drag gives t_s = s rho_int / (rho_g c_s):
-strong drag, terminal velocity -Omega^2 t_s z;
-weak drag, damped oscillation z'' + z'/t_s + Omega^2 z = 0 (PHYSICS.md section 7). With grain_size_cm = 0
-the column holds gas only (relax it, then ``add-dust``).
+strong drag, terminal velocity -Omega^2 t_s z; weak drag, damped oscillation z'' + z'/t_s + Omega^2 z = 0
+(PHYSICS.md section 7). With grain_size_cm = 0 the column holds gas only (relax it, then ``add-dust``).
 
 Known limits (measured in tests/test_settling.py): the outermost layer of the relaxed lattice buckles, from
 round-off, as exp(3.6 Omega t) and saturates at Omega t ~ 7 with surface h ~ 0.6 H, so runs longer than

@@ -1,26 +1,24 @@
 """Block time steps against the global step (issue 7) on a BF05 disc with dust: same IC (N_gas = N_dust =
-8000,
-R_in = 5 au, H/R = 0.1 so that the outer disc is resolved, 1 mm grains added on top of the gas at t = 0), one
-orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mass per annulus) agree within
-5 % in every radial bin where the gas is resolved (median h < H), populated (>= 200 particles), and where the
-comparison can resolve 5 % at all: the realisation noise of the bin, the RMS change of its Sigma over three
-block-step runs from the same IC scaled by 1 +- 1e-12 and 1 + 2e-12, below half the tolerance. Slow: 4 min
-on 2 threads per viscosity: BF05's (zeta = 0.1, beta = 0) and the disc's default (beta = 1 behind Balsara's
-switch).
+8000, R_in = 5 au, H/R = 0.1 so that the outer disc is resolved, 1 mm grains added on top of the gas at t =
+0), one orbit at 100 au. The azimuthally averaged surface densities of gas and dust (mass per annulus) agree
+within 5 % in every radial bin where the gas is resolved (median h < H), populated (>= 200 particles), and
+where the comparison can resolve 5 % at all: the realisation noise of the bin, the RMS change of its Sigma
+over three block-step runs from the same IC scaled by 1 +- 1e-12 and 1 + 2e-12, below half the tolerance.
+Slow: 4 min on 2 threads per viscosity: BF05's (zeta = 0.1, beta = 0) and the disc's default (beta = 1 behind
+Balsara's switch).
 
 Why the noise criterion (measured 2026-12-17, BF05's viscosity): the 1 mm grains clump at 40-90 au within the
 orbit, chaotically: the 1e-12 rescalings alone change the block run's dust Sigma by up to 4.6, 3.2, 13.9,
-12.2, 6.7, 3.0, 0.3, 0.1 % in the bins at 24-237 au (gas: up to 1.0, 1.2, 2.9, 3.4, 2.6, 0.7, 0.5, 0.4 %),
-so a 5 % comparison in the bins at 45-88 au tests the noise, not the scheme; an earlier version of this test,
-without the criterion, passed or failed with round-off changes of the code (it checked the 63 au bin once
-its median h/H fell from 1.00 to 0.99).
-Measured then: block steps 1.84 million particle updates against 19.0 million for the global step; block /
-global - 1 in the checked bins: gas -1.2, +2.2, -0.4, +0.2 % (88-237 au; at 63 au -0.3 % with a noise of
-3.0 %, not checked); dust -0.9, +0.4, +0.1 % (123-237 au). Without carried grains (drag_attach = 0): 1.70
-and 13.7 million updates. The disc's default viscosity: 1.77 and 17.0 million updates; gas +3.3, +0.4,
--1.5, +0.3, 0.0 % (63-237 au), dust -2.2, +0.6, 0.0 % (123-237 au; at 88 au +5.2 % with a noise of 2.9 %,
-not checked). (Before the criterion this case was an expected failure: its 63 au dust bin, at median h/H =
-0.98, differed by 5.7 %.)
+12.2, 6.7, 3.0, 0.3, 0.1 % in the bins at 24-237 au (gas: up to 1.0, 1.2, 2.9, 3.4, 2.6, 0.7, 0.5, 0.4 %), so
+a 5 % comparison in the bins at 45-88 au tests the noise, not the scheme; an earlier version of this test,
+without the criterion, passed or failed with round-off changes of the code (it checked the 63 au bin once its
+median h/H fell from 1.00 to 0.99). Measured then: block steps 1.84 million particle updates against 19.0
+million for the global step; block / global - 1 in the checked bins: gas -1.2, +2.2, -0.4, +0.2 % (88-237 au;
+at 63 au -0.3 % with a noise of 3.0 %, not checked); dust -0.9, +0.4, +0.1 % (123-237 au). Without carried
+grains (drag_attach = 0): 1.70 and 13.7 million updates. The disc's default viscosity: 1.77 and 17.0 million
+updates; gas +3.3, +0.4, -1.5, +0.3, 0.0 % (63-237 au), dust -2.2, +0.6, 0.0 % (123-237 au; at 88 au +5.2 %
+with a noise of 2.9 %, not checked). (Before the criterion this case was an expected failure: its 63 au dust
+bin, at median h/H = 0.98, differed by 5.7 %.)
 
 (The mean SPH density of the particles in a bin is no use for this: with 4000 dust particles the dust
 density, from dust neighbours only, follows the clumping of the 1 mm grains, and two global-step runs that

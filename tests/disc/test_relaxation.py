@@ -1,21 +1,16 @@
 """BF05 disc relaxation checks (issue 4; slow). The H/R = 0.1 low-resolution disc of conftest.py (N_gas = 25
-000,
-R_in = 0.5 au, the disc's default viscosity: zeta = 0.1, beta = 1 behind Balsara's switch) relaxed for 8
-orbits
-at 100 au as BF05.
+000, R_in = 0.5 au, the disc's default viscosity: zeta = 0.1, beta = 1 behind Balsara's switch) relaxed for 8
+orbits at 100 au as BF05.
 
 Checks: Sigma(R) within 15 % of the initial power law for 20 au < R < 250 au; the vertical profile Gaussian
-with
-H within 10 % of c_s / Omega where h < H; the gas rotation sub-Keplerian by the pressure-supported amount
+with H within 10 % of c_s / Omega where h < H; the gas rotation sub-Keplerian by the pressure-supported amount
 (Takeuchi & Lin 2002) within 25 %.
 
 Measured (2026-12-16): Sigma / power law - 1 = -0.133, -0.007, +0.027, +0.021, -0.004, -0.012, -0.038, -0.118
-in
-log bins 20-250 au (14 % of the gas accreted: the unresolved inner disc drains); vertical profile
+in log bins 20-250 au (14 % of the gas accreted: the unresolved inner disc drains); vertical profile
 H_measured / (c_s / Omega) = 0.972, 0.996, 1.005, 0.993, 1.009, 1.026 at 30-50, 50-80, 80-110, 110-150,
-150-200,
-200-250 au (h/H 0.99-0.67), fractions within 1 and 2 H 0.651-0.674 and 0.951-0.977 (Gaussian: 0.683, 0.954);
-rotation deficit 0.01923 against the pressure-supported 0.01757 at 60-200 au (ratio 1.095).
+150-200, 200-250 au (h/H 0.99-0.67), fractions within 1 and 2 H 0.651-0.674 and 0.951-0.977 (Gaussian: 0.683,
+0.954); rotation deficit 0.01923 against the pressure-supported 0.01757 at 60-200 au (ratio 1.095).
 Rerun 2026-12-18 (2b1196e, one thread): Sigma -0.124 ... -0.111 (largest |dev| 12.4 %), H ratio
 0.977-1.016, rotation 1.104.
 With BF05's beta = 0 the same disc gives Sigma -9.9 % in the first bin but a rotation ratio of 1.32: its
