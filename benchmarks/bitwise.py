@@ -47,8 +47,13 @@ def fingerprint(path: Path) -> str:
     return h.hexdigest()
 
 
+PHYSICS: list[str] = []  # --physics KEY=VALUE settings, given to every `dustsph run` and to the workflow
+
+
 def _cli(*args, cwd=None, env=None):
     cmd = [sys.executable, "-m", "dustsph.cli", *map(str, args)]
+    if args and args[0] == "run":
+        cmd += [x for kv in PHYSICS for x in ("--set", kv)]
     subprocess.run(cmd, check=True, cwd=cwd, env=env, stdout=subprocess.DEVNULL)
 
 
@@ -107,6 +112,7 @@ def case_tiny(out: Path) -> list[Path]:
             str(repo / "tests/workflow/tiny.yaml"),
             "--config",
             f"results={work}/results",
+            *([f"physics={{{', '.join(kv.replace('=', ': ', 1) for kv in PHYSICS)}}}"] if PHYSICS else []),
             "--directory",
             str(work),
             "--quiet",
@@ -182,7 +188,15 @@ def main(argv=None) -> int:
     ap.add_argument("outdir")
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--json", help="also write the fingerprints to this file")
+    ap.add_argument(
+        "--physics",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a physics setting for every run (e.g. a new option at its old behaviour)",
+    )
     args = ap.parse_args(argv)
+    PHYSICS[:] = args.physics
     out = Path(args.outdir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     result = {}

@@ -113,6 +113,15 @@ class Physics(Table):
         choices=("double-hump", "W"),
         bf05="W",
     )
+    drag_reconstruction: str = param(
+        "mc",
+        "the pair drag with both velocities reconstructed to the pair's barycentre from their species' "
+        "velocity gradients (Price & Laibe 2020), with van Leer's MC slope limiter ('mc'), without a limiter "
+        "('unlimited': tests only), or not at all ('none'); removes the overdamping of two-fluid SPH where "
+        "h > c_s t_s",
+        choices=("mc", "unlimited", "none"),
+        bf05="none",
+    )
     drag_attach: float = param(
         0.1,
         "a grain with t_s < drag_attach x its step limit moves with its nearest gas "

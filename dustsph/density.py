@@ -1,11 +1,11 @@
 """Smoothing lengths from the number density of all species, and the species densities (BF05 eqs. 8-9).
 
 h_i = h_fact * n_i^(-1/3) with n_i = sum_j W(r_ij, h_i) over gas and dust neighbours (Ott & Schnetter 2003),
-solved per particle by safeguarded Newton-Raphson (Price & Monaghan 2007) on
-g(h) = sum_j w(r_ij / h) / pi - h_fact^3, which is monotonic in h and has a single root.
-Then rho_gas_i = sum_{gas j} m_j W(r_ij, h_i) and rho_dust_i = sum_{dust j} m_j W(r_ij, h_i) at every particle
-(gas density at dust particles is needed by the drag and the diagnostics; dust density at gas particles by
-the void fractions). A particle whose h does not converge is reported, never hidden.
+solved per particle by safeguarded Newton-Raphson (Price & Monaghan 2007) on g(h) = sum_j w(r_ij / h) / pi -
+h_fact^3, which is monotonic in h and has a single root. Then rho_gas_i = sum_{gas j} m_j W(r_ij, h_i) and
+rho_dust_i = sum_{dust j} m_j W(r_ij, h_i) at every particle (gas density at dust particles is needed by the
+drag and the diagnostics; dust density at gas particles by the void fractions). A particle whose h does not
+converge is reported, never hidden.
 """
 
 from __future__ import annotations
@@ -159,6 +159,46 @@ def _solve_h_groups(
             hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
 
 
+@nb.njit(cache=True, inline="always")
+def _velocity_gradient(
+    dvdx, i, g00, g01, g02, g10, g11, g12, g20, g21, g22, m00, m01, m02, m11, m12, m22, own, hdh3
+):
+    """dvdx[i] = g M^-1 (exact for a linear field on any arrangement of neighbours), or g / (Omega rho) where
+    M is near singular (few neighbours of the species, or all on one side: det M < 1e-3 (tr M / 3)^3; exact
+    there only on lattices). ``own``: the particle's own-species density, ``hdh3``: h / 3 d rho_own / dh."""
+    c00 = m11 * m22 - m12 * m12
+    c01 = m02 * m12 - m01 * m22
+    c02 = m01 * m12 - m02 * m11
+    c11 = m00 * m22 - m02 * m02
+    c12 = m01 * m02 - m00 * m12
+    c22 = m00 * m11 - m01 * m01
+    det = m00 * c00 + m01 * c01 + m02 * c02
+    tr = (m00 + m11 + m22) / 3.0
+    if tr > 0.0 and det > 1e-3 * tr * tr * tr:
+        inv = 1.0 / det  # M^-1 = cofactors / det (M symmetric)
+        dvdx[i, 0] = (g00 * c00 + g01 * c01 + g02 * c02) * inv
+        dvdx[i, 1] = (g00 * c01 + g01 * c11 + g02 * c12) * inv
+        dvdx[i, 2] = (g00 * c02 + g01 * c12 + g02 * c22) * inv
+        dvdx[i, 3] = (g10 * c00 + g11 * c01 + g12 * c02) * inv
+        dvdx[i, 4] = (g10 * c01 + g11 * c11 + g12 * c12) * inv
+        dvdx[i, 5] = (g10 * c02 + g11 * c12 + g12 * c22) * inv
+        dvdx[i, 6] = (g20 * c00 + g21 * c01 + g22 * c02) * inv
+        dvdx[i, 7] = (g20 * c01 + g21 * c11 + g22 * c12) * inv
+        dvdx[i, 8] = (g20 * c02 + g21 * c12 + g22 * c22) * inv
+        return
+    orho = own + hdh3
+    norm = 1.0 / orho if orho > 0.1 * own else (1.0 / own if own > 0.0 else 0.0)
+    dvdx[i, 0] = g00 * norm
+    dvdx[i, 1] = g01 * norm
+    dvdx[i, 2] = g02 * norm
+    dvdx[i, 3] = g10 * norm
+    dvdx[i, 4] = g11 * norm
+    dvdx[i, 5] = g12 * norm
+    dvdx[i, 6] = g20 * norm
+    dvdx[i, 7] = g21 * norm
+    dvdx[i, 8] = g22 * norm
+
+
 @nb.njit(cache=True, parallel=True)
 def _densities(
     targets,
@@ -178,6 +218,8 @@ def _densities(
     vel,
     divv,
     curlv,
+    tgrad,
+    dvdx,
 ):
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
@@ -190,6 +232,10 @@ def _densities(
         cx = 0.0
         cy = 0.0
         cz = 0.0
+        # g_ab = -sum_j m_j (v_i - v_j)_a (grad_i W_ij)_b over own-species j (scalars: no allocation)
+        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+        # M_bc = -sum_j m_j (r_ij)_b (grad_i W_ij)_c over the same j: g M^-1 is exact for any linear field
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         gas_i = species[i] == GAS
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
@@ -199,6 +245,26 @@ def _densities(
             sn += w
             if species[j] == species[i]:
                 dh += mass[j] * kernel_dwdhk(r, hi, kk)
+                if tgrad and j != i:
+                    c = mass[j] * kernel_fk(r, hi, kk)
+                    ux = c * (vel[i, 0] - vel[j, 0])
+                    uy = c * (vel[i, 1] - vel[j, 1])
+                    uz = c * (vel[i, 2] - vel[j, 2])
+                    g00 -= ux * dx
+                    g01 -= ux * dy
+                    g02 -= ux * dz
+                    g10 -= uy * dx
+                    g11 -= uy * dy
+                    g12 -= uy * dz
+                    g20 -= uz * dx
+                    g21 -= uz * dy
+                    g22 -= uz * dz
+                    m00 -= c * dx * dx
+                    m01 -= c * dx * dy
+                    m02 -= c * dx * dz
+                    m11 -= c * dy * dy
+                    m12 -= c * dy * dz
+                    m22 -= c * dz * dz
             if species[j] == GAS:
                 sg += mass[j] * w
                 if vgrad and gas_i and j != i:  # m_j v_ij x / . grad_i W_ij(h_i)
@@ -228,6 +294,28 @@ def _densities(
             else:
                 divv[i] = 0.0
                 curlv[i] = 0.0
+        if tgrad:
+            _velocity_gradient(
+                dvdx,
+                i,
+                g00,
+                g01,
+                g02,
+                g10,
+                g11,
+                g12,
+                g20,
+                g21,
+                g22,
+                m00,
+                m01,
+                m02,
+                m11,
+                m12,
+                m22,
+                sg if gas_i else sd,
+                hi / 3.0 * dh,
+            )
 
 
 def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=0):
@@ -267,16 +355,23 @@ def solve_h(pos, h, box, targets, hfact=1.2, tol=1e-8, maxit=100, tree=None, kk=
     return tree
 
 
-def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=None, vgrad=None, out=None):
+def compute_densities(
+    pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=None, vgrad=None, out=None, dvdx=None
+):
     """rho_gas, rho_dust, number density and d(rho_own)/dh at ``targets`` from neighbour lists that contain
     every j with r_ij < 2 h_i (the symmetric lists do).
 
     With ``vel`` and ``vgrad = (divv, curlv)`` (arrays of length N), also div v and |curl v| at the gas
     targets from their gas neighbours, with the particle's own h and grad-h factor (Price 2012, eqs. 103-104):
     div v_a = -sum_b m_b v_ab . grad_a W_ab(h_a) / (Omega_a rho_a), curl v_a = sum_b m_b v_ab x grad_a
-    W_ab(h_a)
-    / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For Balsara's
-    switch.
+    W_ab(h_a) / (Omega_a rho_a), exact for a linear velocity field on a lattice (0 at dust targets). For
+    Balsara's switch.
+
+    With ``vel`` and ``dvdx`` (an (N, 9) array), also the velocity gradient of each target's own species,
+    dvdx[i, 3 a + b] = d v_a / d x_b, from its own-species neighbours j: g M^-1 with g_ab = -sum_j m_j
+    (v_i - v_j)_a (grad_i W_ij)_b and M_bc = -sum_j m_j (r_ij)_b (grad_i W_ij)_c, exact for a linear field on
+    any arrangement (the usual g / (Omega_i rho_i) where M is near singular), for the drag reconstruction
+    (:func:`dustsph.drag.reconstruction_forcing`).
 
     ``out``: four arrays of length N to write the results into at the targets (the other entries are left
     as they are); by default new arrays, zero at the other particles.
@@ -285,11 +380,13 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
     if out is None:
         out = tuple(np.zeros(n) for _ in range(4))
     rho_g, rho_d, numden, drho_dh = out
-    do = vel is not None
-    if do:
-        divv, curlv = vgrad
-    else:
-        vel, divv, curlv = np.zeros((1, 3)), np.zeros(1), np.zeros(1)
+    do = vel is not None and vgrad is not None
+    tgrad = vel is not None and dvdx is not None
+    divv, curlv = vgrad if do else (np.zeros(1), np.zeros(1))
+    if vel is None:
+        vel = np.zeros((1, 3))
+    if dvdx is None:
+        dvdx = np.zeros((1, 9))
     _densities(
         np.ascontiguousarray(targets, dtype=np.int64),
         offs,
@@ -308,6 +405,8 @@ def compute_densities(pos, h, mass, species, box, targets, offs, nbr, kk=0, vel=
         vel,
         divv,
         curlv,
+        tgrad,
+        dvdx,
     )
     return rho_g, rho_d, numden, drho_dh
 

@@ -7,8 +7,7 @@ Regimes (BF05 section 2, chosen per pair from the mean free path lambda = m_H2 /
 Epstein if s < 9 lambda / 4:  t_s = s rho_int / (rho_g c_s)                       (eq. 7, 19)
 Stokes, Re = 4 s v / (lambda c_s) (v = |v_d - v_g|):
   Re < 1:        F_D = 24 Re^-1 F  ->  t_s = 4 rho_int s^2 / (9 lambda rho_g c_s)   (continuous at s = 9
-  lambda/4)
-  1 < Re < 800:  F_D = 24 Re^-0.6 F -> t_s = rho_int s Re^0.6 / (9 rho_g v)
+  lambda/4) 1 < Re < 800:  F_D = 24 Re^-0.6 F -> t_s = rho_int s Re^0.6 / (9 rho_g v)
   Re > 800:      F_D = 0.44 F       -> t_s = 8 rho_int s / (1.32 rho_g v)          (F = pi s^2 rho_g v^2 / 2)
 The drag coefficient of a pair (dust d, gas g) is K = rho_d / t_s (rho_d, rho_g the particles' own-species
 densities), or K constant, or rho_d / t_s with t_s constant (test modes).
@@ -26,15 +25,23 @@ symmetry (momentum conservation) and makes the rate exact for any isotropic arra
 only the dust rows are used and each is divided by its own S_i: the dust rate is then exact also where the
 dust is sparse (tracers), where S_gas (a sum over few dust neighbours) is far from 1.
 
+Reconstruction (``drag_reconstruction``, Price & Laibe 2020): the pair's relative velocity along r_ij is taken
+between both velocities carried to the pair's barycentre with their species' velocity gradients (from the
+density pass), (v_i* - v_j*).rhat = (v_i - v_j).rhat - s_ij, s_ij the van Leer MC limit of the projected
+slopes rhat.(grad v_i) r_ij and rhat.(grad v_j) r_ij (:func:`reconstructed_slope`). Without it the pair drag
+damps the shear across the ~h between the two particles as relative motion: overdamped where h > c_s t_s
+(Laibe & Price 2012). The slopes are held over a kick, so the drag is the operator L below plus the forcing
++c_ij s_ij rhat (:func:`reconstruction_forcing`), equal and opposite pair by pair (s_ji = s_ij).
+
 Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
 its own 3x3 system exactly. With backreaction the coupled system, scaled to (m / dt + m L) v1 = (m / dt) v*
 (symmetric positive definite), is solved by conjugate gradients, and the final update is applied pair by
 pair, v_i = v*_i - dt (L v1)_i, so momentum is conserved to round-off whatever the solver tolerance (the
-pair-by-pair form of BF05 A.14-A.15).
-Backward Euler is unconditionally stable, never overshoots (the relative velocity keeps its sign), is first
-order in dt and gives the exact terminal velocity dv = t_s (a_d - a_g) for t_s << dt, which the split
-scheme of BF05 A.16 (drag after the kick) does not. Substeps: ceil(dt / (f t_s,min)) (config), as BF05 3.4.
+pair-by-pair form of BF05 A.14-A.15). Backward Euler is unconditionally stable, never overshoots (the relative
+velocity keeps its sign), is first order in dt and gives the exact terminal velocity dv = t_s (a_d - a_g) for
+t_s << dt, which the split scheme of BF05 A.16 (drag after the kick) does not. Substeps: ceil(dt / (f
+t_s,min)) (config), as BF05 3.4.
 """
 
 from __future__ import annotations
@@ -127,8 +134,7 @@ def drag_pair(
 ):
     """c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) of a pair of different species
     (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair
-    exchanges
-    equal and opposite momentum."""
+    exchanges equal and opposite momentum."""
     d = i if species[i] == DUST else j
     g = j if species[i] == DUST else i
     kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
@@ -248,6 +254,92 @@ def pair_coefficients(
         trace[i] = tr
 
 
+RECONSTRUCTIONS = {"none": 0, "mc": 1, "unlimited": 2}
+
+
+def reconstruction_code(name: str) -> int:
+    """Integer code of a drag reconstruction by name; raises ValueError naming the choices."""
+    try:
+        return RECONSTRUCTIONS[name]
+    except KeyError:
+        raise ValueError(
+            f"drag_reconstruction {name!r} unknown; allowed: {', '.join(RECONSTRUCTIONS)}"
+        ) from None
+
+
+@nb.njit(cache=True, inline="always")
+def mc_slope(sl, sr):
+    """van Leer's monotonised central limiter of two slopes: 0 where they differ in sign (or one is 0), else
+    their mean, bounded by twice the smaller in size."""
+    if sl * sr > 0.0:
+        s = min(abs(0.5 * (sl + sr)), 2.0 * abs(sl), 2.0 * abs(sr))
+        return s if sl > 0.0 else -s
+    return 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def projected_slope(dvdx, i, dx, dy, dz, ux, uy, uz):
+    """u . (grad v_i) r: the change of particle i's velocity component along the unit vector u over the
+    separation r = (dx, dy, dz) (dvdx[i, 3 a + b] = d v_a / d x_b)."""
+    return (
+        ux * (dvdx[i, 0] * dx + dvdx[i, 1] * dy + dvdx[i, 2] * dz)
+        + uy * (dvdx[i, 3] * dx + dvdx[i, 4] * dy + dvdx[i, 5] * dz)
+        + uz * (dvdx[i, 6] * dx + dvdx[i, 7] * dy + dvdx[i, 8] * dz)
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter):
+    """The slope s_ij that the reconstruction of both velocities to the pair's barycentre removes from the
+    projected relative velocity, (v_i* - v_j*).rhat = (v_i - v_j).rhat - s_ij (Price & Laibe 2020):
+    limiter 1 van Leer MC of the two projected slopes, 2 their mean (no limiter; for tests). Returns
+    (s_ij, whether the two slopes differ in sign). Symmetric in i and j."""
+    ux = dx / r
+    uy = dy / r
+    uz = dz / r
+    sl = projected_slope(dvdx, i, dx, dy, dz, ux, uy, uz)
+    sr = projected_slope(dvdx, j, dx, dy, dz, ux, uy, uz)
+    if limiter == 1:
+        return mc_slope(sl, sr), sl * sr < 0.0
+    return 0.5 * (sl + sr), sl * sr < 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def reconstruction_forcing(targets, offs, nbr, pos, box, coef, dvdx, limiter, out, uncovered):
+    """The forcing of the drag reconstruction at each target: the pair drag with reconstructed velocities,
+    -c_ij ((v_i - v_j).rhat - s_ij) rhat, is the operator L of the implicit scheme plus the forcing
+    +c_ij s_ij rhat summed here (evaluated once per step and held over the kicks). s_ji = s_ij and m_i c_ij =
+    m_j c_ji, so with backreaction the forcing is equal and opposite pair by pair. ``uncovered``: the fraction
+    of the target's drag pairs whose slopes differ in sign, left uncorrected by the limiter (0 without
+    pairs)."""
+    for t in nb.prange(targets.shape[0]):
+        i = targets[t]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        npair = 0
+        nun = 0
+        for k in range(offs[t], offs[t + 1]):
+            c = coef[k]
+            if c == 0.0:
+                continue
+            j = nbr[k]
+            dx, dy, dz, r2 = separation(pos, i, j, box)
+            r = np.sqrt(r2)
+            s, opposite = reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter)
+            npair += 1
+            if opposite and limiter == 1:
+                nun += 1
+            f = c * s / r
+            fx += f * dx
+            fy += f * dy
+            fz += f * dz
+        out[i, 0] = fx
+        out[i, 1] = fy
+        out[i, 2] = fz
+        uncovered[i] = nun / npair if npair else 0.0
+
+
 @nb.njit(cache=True, parallel=True)
 def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
     """out_i = (L u)_i = sum_j c_ij rhat rhat . (u_i - u_j)."""
@@ -272,10 +364,14 @@ def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, acc, tau, nsub, vout):
+def implicit_dust(
+    targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, acc, tau, nsub, vout, recon, frec
+):
     """Backward-Euler drag for the ``targets`` (dust; for gas, whose rows hold no drag without backreaction,
     a plain kick) with given gas velocities, over nsub[t] substeps of tau[t] / nsub[t]. ``rows[t]`` is the
-    target's row in the CSR lists. During the kick a partner's velocity moves as
+    target's row in the CSR lists. With ``recon`` the target's forcing includes the reconstruction forcing
+    ``frec`` (:func:`reconstruction_forcing`, fixed over the kick). During the kick a partner's velocity
+    moves as
     vbase_j - shift[t] a_j + s a_j (s from 0 to tau[t]): vbase = vel, shift = 0 for a global step; with
     block steps vbase is the partners' predicted velocity at the current time and shift = tau for the
     closing half kick (the partner's velocity then reaches its value at the current time at the end)."""
@@ -334,11 +430,14 @@ def implicit_dust(targets, rows, offs, nbr, pos, box, coef, vel, vbase, shift, a
         c12 = a01 * a02 - a00 * a12
         c22 = a00 * a11 - a01 * a01
         det = a00 * c00 + a01 * c01 + a02 * c02
+        ax = acc[i, 0] + frec[i, 0] if recon else acc[i, 0]
+        ay = acc[i, 1] + frec[i, 1] if recon else acc[i, 1]
+        az = acc[i, 2] + frec[i, 2] if recon else acc[i, 2]
         for sub in range(nsub[t]):
             f = (sub + 1) * dt
-            r0 = v[0] + dt * acc[i, 0] + dt * (b0[0] + f * ba[0])
-            r1 = v[1] + dt * acc[i, 1] + dt * (b0[1] + f * ba[1])
-            r2_ = v[2] + dt * acc[i, 2] + dt * (b0[2] + f * ba[2])
+            r0 = v[0] + dt * ax + dt * (b0[0] + f * ba[0])
+            r1 = v[1] + dt * ay + dt * (b0[1] + f * ba[1])
+            r2_ = v[2] + dt * az + dt * (b0[2] + f * ba[2])
             v[0] = (c00 * r0 + c01 * r1 + c02 * r2_) / det
             v[1] = (c01 * r0 + c11 * r1 + c12 * r2_) / det
             v[2] = (c02 * r0 + c12 * r1 + c22 * r2_) / det
@@ -352,10 +451,10 @@ def implicit_coupled_block(
 ):
     """Backward-Euler drag with backreaction for the ``targets`` (all particles for a global step, the active
     ones with block steps), each over its own tau_t; the other partners are held at their velocities
-    ``vfixed``. With D = diag(m / tau) the system
-    (D + m L) v = D v* is symmetric positive definite in the active unknowns (m_i c_ij is symmetric), so
-    conjugate gradients solve it; the result is applied as v_i = v*_i - tau_i (L v)_i. Returns the new
-    velocities of all particles (only the targets change) and the CG iteration count."""
+    ``vfixed``. With D = diag(m / tau) the system (D + m L) v = D v* is symmetric positive definite in the
+    active unknowns (m_i c_ij is symmetric), so conjugate gradients solve it; the result is applied as v_i =
+    v*_i - tau_i (L v)_i. Returns the new velocities of all particles (only the targets change) and the CG
+    iteration count."""
     n = len(mass)
     act = np.zeros(n, bool)
     act[targets] = True

@@ -230,11 +230,28 @@ def _log_output(sim: Simulation, log, index: int) -> None:
 
 
 def _warn_overdamping(sim: Simulation, log) -> None:
-    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Warn with the fraction of gas affected
-    (with carried grains, dustsph.attach: of the dust the pair drag acts on, the grains not carried)."""
+    """Laibe & Price 2012: two-fluid SPH overdamps where h > c_s t_s. Without the velocity reconstruction:
+    warn with the fraction of gas affected (with carried grains, dustsph.attach: of the dust the pair drag
+    acts on, the grains not carried). With it, the pairs it corrects are not overdamped: warn with the
+    fraction of the pair-drag dust's pairs that are overdamped and that its limiter leaves uncorrected."""
     ph = sim.phys
     s = sim.state
     p = s.p
+    if sim.c.recon > 0 and s.drag_uncovered is not None:
+        rows = np.nonzero((p.species == DUST) & (sim.carriers.carrier_id < 0))[0]
+        if not len(rows):
+            return
+        ts = diagnostics.stopping_times(ph, sim.c, s.rho_gas_at[rows], s.rho_dust_at[rows], s.cs[rows])
+        over = diagnostics.overdamped(p.h[rows], s.cs[rows], ts)
+        frac = float(np.mean(over * s.drag_uncovered[rows]))
+        if frac > ph.h_over_cs_ts_warn:
+            log(
+                f"WARNING: {100 * frac:.1f} % of the drag pairs of the dust under pair drag have h > c_s t_s "
+                "and are not corrected by the velocity reconstruction (slopes of opposite sign, left out by "
+                f"its limiter; h > c_s t_s for {100 * float(np.mean(over)):.1f} % of these grains): "
+                "two-fluid SPH overdamps the dust there (Laibe & Price 2012); raise the resolution"
+            )
+        return
     if sim.carriers.on:
         rows = np.nonzero((p.species == DUST) & (sim.carriers.carrier_id < 0))[0]
         rho_g = s.rho_gas_at[rows]
@@ -257,9 +274,9 @@ def _warn_overdamping(sim: Simulation, log) -> None:
 def _report_resolution(sim: Simulation, log, prefix: str = "") -> None:
     """For discs: h/H per radial bin, where the disc is unresolved (h > H), alpha_SS ~ zeta h / (10 H) (plus,
     with beta > 0, the beta term's ~ 9 / (70 pi) beta <f> (h/H)^2 of Lodato & Price 2010, f the switch), and
-    the
-    velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed low-resolution
-    SPH disc is hot: its particle noise adds support and a noise viscosity; see docs/physics.md)."""
+    the velocity dispersion of the gas particles, radial and vertical, in units of c_s (a relaxed
+    low-resolution SPH disc is hot: its particle noise adds support and a noise viscosity; see
+    docs/physics.md)."""
     ph = sim.phys
     s = sim.state
     p = s.p

@@ -24,6 +24,8 @@ from .drag import (
     kernel_sums,
     lambda_rho_code,
     pair_coefficients,
+    reconstruction_code,
+    reconstruction_forcing,
 )
 from .eos import eos_code, sound_speed_at
 from .errors import SimulationError
@@ -45,6 +47,7 @@ class Constants:
     drag_kernel: int
     kk: int  # SPH kernel family
     eos: int
+    recon: int  # drag reconstruction: 0 none, 1 MC limiter, 2 unlimited
 
     @classmethod
     def of(cls, ph) -> "Constants":
@@ -57,6 +60,7 @@ class Constants:
             drag_kernel=drag_kernel_code(ph.drag_kernel),
             kk=kernel_code(ph.kernel),
             eos=eos_code(ph.eos),
+            recon=reconstruction_code(ph.drag_reconstruction),
         )
 
 
@@ -176,6 +180,12 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
     switch = ph.av_switch == "balsara" and ph.av_beta > 0
     if s.drho_dh is None or len(s.drho_dh) != n:
         s.drho_dh, s.numden, s.divv, s.curlv = np.empty((4, n))
+    if sim.species_seen is not p.species:  # the species change only where the arrays do
+        sim.species_seen = p.species
+        sim.two_species = bool(np.any(p.species != GAS)) and bool(np.any(p.species == GAS))
+    recon = c.recon > 0 and sim.two_species  # the drag reconstruction needs both fluids' velocity gradients
+    if recon and (s.dvdx is None or len(s.dvdx) != n):
+        s.dvdx = np.zeros((n, 9))
     compute_densities(
         p.pos,
         p.h,
@@ -186,9 +196,10 @@ def evaluate(sim, vpred: np.ndarray, targets: np.ndarray | None = None, tree=Non
         sim.offs,
         sim.nbr,
         c.kk,
-        vel=vpred if switch else None,
+        vel=vpred if switch or recon else None,
         vgrad=(s.divv, s.curlv) if switch else None,
         out=(s.rho_gas_at, s.rho_dust_at, s.numden, s.drho_dh),
+        dvdx=s.dvdx if recon else None,
     )
     if full:  # every particle is a target: fresh arrays (the inactive ones keep theirs otherwise)
         s.omega_h, s.cs, s.pres, s.theta = (np.empty(n) for _ in range(4))
@@ -262,9 +273,6 @@ def _drag_coefficients(sim, vpred, targets) -> None:
     p = s.p
     ph = sim.phys
     c = sim.c
-    if sim.species_seen is not p.species:  # the species change only where the arrays do
-        sim.species_seen = p.species
-        sim.two_species = bool(np.any(p.species != GAS)) and bool(np.any(p.species == GAS))
     sim.has_drag = sim.two_species
     sim.coef = None
     if not sim.has_drag:
@@ -318,7 +326,26 @@ def _drag_coefficients(sim, vpred, targets) -> None:
     )
     sim.last_regimes = _column_sums(regimes)
     sim.regime_counts += sim.last_regimes
+    if c.recon > 0:
+        n = p.n
+        if s.drag_recon is None or len(s.drag_recon) != n:
+            s.drag_recon = np.zeros((n, 3))
+            s.drag_uncovered = np.zeros(n)
+        reconstruction_forcing(
+            targets,
+            sim.offs,
+            sim.nbr,
+            p.pos,
+            c.box,
+            sim.coef,
+            s.dvdx,
+            c.recon,
+            s.drag_recon,
+            s.drag_uncovered,
+        )
     if ph.drag_scheme == "explicit":
         lv = np.zeros((p.n, 3))
         apply_operator(targets, sim.offs, sim.nbr, p.pos, c.box, sim.coef, vpred, lv)
         s.acc[targets] -= lv[targets]
+        if c.recon > 0:
+            s.acc[targets] += s.drag_recon[targets]

@@ -43,6 +43,7 @@ def kick(sim, tau: float) -> None:
             )
         )
     sim.stats["drag_substeps"] = nsub
+    recon, frec = _reconstruction(sim)
     if not ph.backreaction:
         m = len(targets)
         vout = np.empty_like(p.vel)
@@ -61,12 +62,14 @@ def kick(sim, tau: float) -> None:
             np.full(m, tau),
             np.full(m, nsub, np.int64),
             vout,
+            recon,
+            frec,
         )
         p.vel[targets] = vout[targets]
     else:
         d = tau / nsub
         for _ in range(nsub):
-            vstar = p.vel + d * s.acc
+            vstar = p.vel + d * (s.acc + frec) if recon else p.vel + d * s.acc
             vnew, it = implicit_coupled_block(
                 targets, sim.offs, sim.nbr, p.pos, sim.c.box, sim.coef, p.mass, vstar, vstar, np.full(p.n, d)
             )
@@ -74,6 +77,17 @@ def kick(sim, tau: float) -> None:
             p.vel[:] = vnew
     sim.carriers.place()
     sim.timers["drag"] += _time.perf_counter() - t0
+
+
+def _reconstruction(sim):
+    """(on, forcing) of the drag reconstruction for the kicks: the forcing held over a kick (a dummy when
+    off)."""
+    if sim.c.recon > 0 and sim.state.drag_recon is not None:
+        return True, sim.state.drag_recon
+    return False, _NO_FORCING
+
+
+_NO_FORCING = np.zeros((1, 3))
 
 
 def _substeps(sim, targets, tau):
@@ -94,6 +108,7 @@ def kick_block(sim, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closin
     if not sim.has_drag or ph.drag_scheme == "explicit":
         p.vel[targets] += tau[:, None] * s.acc[targets]
     elif not ph.backreaction:
+        recon, frec = _reconstruction(sim)
         rows = sim.carriers.free_slots(targets)  # carried grains take their carrier's velocity below
         free, tau_f = targets[rows], tau[rows]
         nsub = _substeps(sim, free, tau_f)
@@ -114,14 +129,20 @@ def kick_block(sim, targets: np.ndarray, tau: np.ndarray, vT: np.ndarray, closin
             tau_f,
             nsub,
             p.vel,
+            recon,
+            frec,
         )
         sim.carriers.place()
     else:
+        recon, frec = _reconstruction(sim)
         nsub = int(_substeps(sim, targets, tau).max()) if len(targets) else 1
         d = tau / nsub
         for k in range(nsub):
             vstar = p.vel.copy()
-            vstar[targets] += d[:, None] * s.acc[targets]
+            if recon:
+                vstar[targets] += d[:, None] * (s.acc[targets] + frec[targets])
+            else:
+                vstar[targets] += d[:, None] * s.acc[targets]
             # inactive partners: their velocity at the current time, moving with their acceleration
             # (one common substep offset: the longest active tau, exact when all share one bin)
             shift = (k + 1 - (nsub if closing else 0)) * d.max()

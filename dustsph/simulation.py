@@ -171,6 +171,9 @@ class Simulation:
         order = np.argsort(p.species, kind="stable")
         s.extra = {"h_guess": self.state.h_guess[order], "vel_pred": self.state.vel_pred[order]}
         s.extra.update(self.carriers.restart_data(order))
+        if self.state.drag_uncovered is not None and len(self.state.drag_uncovered) == p.n:
+            # for the run summary: the drag pairs the reconstruction's limiter leaves uncorrected
+            s.extra["drag_uncovered"] = self.state.drag_uncovered[order]
         return s
 
     def diagnostics(self) -> dict:

@@ -31,6 +31,9 @@ EVALUATION = (
     "pres",  # gas pressure (0 for dust)
     "theta",  # void fraction (gas: 1 - rho_dust / rho_int; dust: 1)
     "h_factor",  # search widening of the particle's next evaluation
+    "dvdx",  # (n, 9) velocity gradient of the particle's own species, d v_a / d x_b at [3 a + b]
+    "drag_recon",  # (n, 3) drag forcing of the velocity reconstruction (held over the kicks)
+    "drag_uncovered",  # fraction of the particle's drag pairs the reconstruction's limiter leaves uncorrected
     "h_guess",  # h at the last full evaluation (restart data)
     "vel_pred",  # (n, 3) the predicted velocities of the last full evaluation (restart data)
 )

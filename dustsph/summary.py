@@ -4,24 +4,22 @@ For each run (the snapshots of one grain size) :func:`run_summary` measures, at 
 
 - the Stokes number range at the dust particles, St = Omega_K t_s with the Epstein stopping time
   t_s = s rho_int / (rho_gas c_s) (BF05 eq. 19), rho_gas interpolated with the SPH kernel at each dust
-  particle
-  (the gather sum of :mod:`dustsph.density`, with the snapshot's h), Omega_K and c_s at its cylindrical
-  radius;
-  also the fraction of dust particles whose mean free path puts them in the Stokes regime (s > 9 lambda / 4,
-  lambda = m_H2 / (sigma_H2 rho_gas)), where the Epstein St is only indicative;
+  particle (the gather sum of :mod:`dustsph.density`, with the snapshot's h), Omega_K and c_s at its
+  cylindrical radius; also the fraction of dust particles whose mean free path puts them in the Stokes regime
+  (s > 9 lambda / 4, lambda = m_H2 / (sigma_H2 rho_gas)), where the Epstein St is only indicative;
 - the radius where mu = 1/(Omega t_s) = 1 in the midplane (BF05 eq. 21, Fig. 3), from the azimuthally averaged
   midplane gas density (:func:`dustsph.analysis.interpolate.azimuthal_average`); mu > 1 is drag-dominated;
 - the mass accreted by the star and the particles that escaped (counts and masses, gas and dust), and the
   mass balance |particles + accreted + escaped - initial| / initial;
 - the resolution: h/H for the gas particles, H = c_s / Omega_K, as the median per radial bin (8 log bins, as
-the
-  run log's resolution line); where the median exceeds 1 the disc's vertical structure is unresolved
+  the run log's resolution line); where the median exceeds 1 the disc's vertical structure is unresolved
   (BF05 section 3.5);
 - the equivalent Shakura-Sunyaev viscosity alpha_SS ~ zeta <h> / (10 H) (PHYSICS.md section 2) per radial bin
   (the zeta term only: the beta term needs the switch values of the run, which its run log reports);
 - the fraction of dust particles with h > c_s t_s, where two-fluid SPH overdamps the drag (Laibe & Price
-2012),
-  among the grains the pair drag acts on (those carried by gas particles, dustsph.attach, take none).
+  2012), among the grains the pair drag acts on (those carried by gas particles, dustsph.attach, take none);
+  with the velocity reconstruction, the fraction of their drag pairs that it leaves uncorrected (its limiter
+  drops slopes of opposite sign), the only pairs that still overdamp.
 
 Flags (warnings that make a run untrustworthy at a glance) use the thresholds below. :func:`format_summary`
 renders the dictionary as a fixed-width table with the flags under it.
@@ -107,6 +105,7 @@ def _stokes(snap, phys, geom, rho_g):
         "n_without_gas": 0,
         "stokes_regime_fraction": None,
         "overdamped_fraction": None,
+        "overdamped_counts": None,
     }
     if not np.any(dust) or snap.grain_size_cm is None:
         return out
@@ -126,13 +125,19 @@ def _stokes(snap, phys, geom, rho_g):
     if np.any(ok):
         out["stokes_regime_fraction"] = _f(np.mean(diagnostics.stokes_regime(s, rg[ok], phys.sigma_H2_cm2)))
         # grains carried by a gas particle (t_s << dt; restart data carrier_id >= 0) take no pair drag
-        cid = (snap.extra or {}).get("carrier_id")
+        extra = snap.extra or {}
+        cid = extra.get("carrier_id")
         paired = ok if cid is None or len(cid) != p.n else ok & (np.asarray(cid)[dust] < 0)
-        out["overdamped_fraction"] = _f(
-            np.mean(diagnostics.overdamped(p.h[dust][paired], cs_d[paired], ts[paired]))
-            if np.any(paired)
-            else 0.0
-        )
+        over = diagnostics.overdamped(p.h[dust][paired], cs_d[paired], ts[paired])
+        # with the velocity reconstruction (restart data drag_uncovered: the fraction of each particle's drag
+        # pairs its limiter leaves uncorrected) only those pairs overdamp: the fraction counts them
+        unc = extra.get("drag_uncovered")
+        if unc is not None and len(unc) == p.n:
+            out["overdamped_counts"] = "drag pairs the velocity reconstruction does not correct"
+            over = over * np.asarray(unc)[dust][paired]
+        else:
+            out["overdamped_counts"] = "dust under pair drag"
+        out["overdamped_fraction"] = _f(np.mean(over) if np.any(paired) else 0.0)
     return out
 
 
@@ -314,8 +319,8 @@ def _flags(s, phys):
     st = s["stokes"]
     if st["overdamped_fraction"] is not None and st["overdamped_fraction"] > th["overdamped_dust_fraction"]:
         flags.append(
-            f"overdamped: h > c_s t_s for {_pct(st['overdamped_fraction'])} of the dust "
-            "(two-fluid SPH overdamps there, Laibe & Price 2012)"
+            f"overdamped: h > c_s t_s for {_pct(st['overdamped_fraction'])} of the "
+            f"{st['overdamped_counts'] or 'dust'} (two-fluid SPH overdamps there, Laibe & Price 2012)"
         )
     if (
         st["stokes_regime_fraction"] is not None
@@ -355,11 +360,9 @@ def run_summary(snapshot_paths) -> dict:
     Returns
     -------
     dict (JSON-serialisable) with ``dustsph_version``, ``thresholds``, ``runs`` (a list sorted by grain size,
-    gas
-    only first; each with ``grain_label``, ``stokes`` {min, median, max, ...}, ``mu1_radius_au``,
-    ``accreted``,
-    ``escaped``, ``resolution`` {unresolved_fraction, unresolved_R_au, alpha_ss_min/max/at_R0, bins},
-    ``flags`` and ``trustworthy``) and ``trustworthy`` (all runs).
+    gas only first; each with ``grain_label``, ``stokes`` {min, median, max, ...}, ``mu1_radius_au``,
+    ``accreted``, ``escaped``, ``resolution`` {unresolved_fraction, unresolved_R_au, alpha_ss_min/max/at_R0,
+    bins}, ``flags`` and ``trustworthy``) and ``trustworthy`` (all runs).
 
     Raises
     ------

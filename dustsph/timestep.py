@@ -123,12 +123,13 @@ def particle_timesteps(sim, rows: np.ndarray) -> np.ndarray:
 @nb.njit(cache=True, error_model="numpy")
 def _drag_substep_counts(targets, trace, tau, factor, nmax, out):
     """Implicit drag substeps of each target: ceil(tau / (factor t_s)), t_s = 3 / trace, within [1, nmax]
-    (1 without drag partners)."""
+    (1 without drag partners). A ratio within 1e-9 above an integer counts as that integer, so that grains
+    whose t_s differ by round-off (a lattice) take the same number of substeps."""
     for t in range(targets.shape[0]):
         tr = trace[targets[t]]
         n = 1.0
         if tr > 0.0:
-            n = np.ceil(tau[t] / (factor * (3.0 / tr)))
+            n = np.ceil(tau[t] / (factor * (3.0 / tr)) * (1.0 - 1e-9))  # a ratio at an integer stays there
             if n != n:
                 n = 1.0
             n = min(max(n, 1.0), nmax)

@@ -4,8 +4,7 @@
   drag_attach = 1 (attached where t_s < their step limit, i.e. |z| < ~1.3 H; St = 0.018 at the midplane): each
   attached grain sits exactly at its carrier plus delta and moves at its carrier's velocity plus w, and w is
   the physical terminal velocity -Omega^2 t_s z: measured 1.022, 1.022 of it (mean over 0.2-0.7 H and 0.7-1.2
-  H;
-  tolerance 10 %) after Omega t = 1; the grains' displacement relative to their carriers is the integral of
+  H; tolerance 10 %) after Omega t = 1; the grains' displacement relative to their carriers is the integral of
   it: 1.023, 1.018 (tolerance 15 %).
 - Disc (5000 + 5000 particles, R_in = 5 au, accretion radius 4.5 au so that carriers are lost, 1 um, from
   the unrelaxed set-up, h/H ~ 2): the pair drag's kick lets stiffly coupled grains fall through the gas
@@ -203,3 +202,44 @@ def test_attachment_decisions_match_numpy(n_targets):
         ts = np.where(trace[ok] > 0, 3.0 / trace[ok], np.inf)
     assert np.array_equal(w[ok], ts[:, None] * (acc[ok] - acc[cr[ok]]))
     assert np.array_equal(w[grains[::4]], want_w[grains[::4]])
+
+
+def _gas_velocity_at(sim, rows):
+    """SPH mean gas velocity sum_b m_b v_b W(r_ab, h_a) / sum_b m_b W(r_ab, h_a) at the particles ``rows`` of
+    the simulation's last full evaluation (its lists; M4)."""
+    p = sim.p
+    out = np.empty((len(rows), 3))
+    for t, i in enumerate(rows):
+        j = sim.nbr[sim.offs[i] : sim.offs[i + 1]]
+        j = j[p.species[j] == GAS]
+        q = np.linalg.norm(p.pos[j] - p.pos[i], axis=1) / p.h[i]
+        w = p.mass[j] * np.where(q < 1, 1 - 1.5 * q**2 + 0.75 * q**3, np.where(q < 2, 0.25 * (2 - q) ** 3, 0))
+        out[t] = (w[:, None] * p.vel[j]).sum(axis=0) / w.sum()
+    return out
+
+
+def test_drift_continuous_when_grains_are_released(column):
+    """The switch between the two drag treatments keeps a grain's drift through its gas: 10 um grains carried
+    for 1 / Omega (drift w = t_s (a_d - a_c)), then all released (drag_attach = 0) to the reconstructed pair
+    drag: after 0.1 / Omega (~5 stopping times) their vertical velocity relative to the gas at them agrees
+    with the drift they had while carried, bin by bin within 10 % (issue 21)."""
+    gas, cfg = column
+    om, H = cfg["omega"], cfg["H"]
+    sim = Simulation(_with_dust(gas, "10um"), {"drag_attach": 1.0})
+    _evolve(sim, sim.time + 1.0 / om)
+    d, _ = _carriers(sim)
+    carried = {int(i): w for i, w in zip(sim.p.ids[d], sim.state.w[d, 2])}
+    free = Simulation(sim.snapshot(sim.snap.config), {"drag_attach": 0.0, "drag_reconstruction": "mc"})
+    assert not free.carriers.on
+    _evolve(free, free.time + 0.1 / om)
+    p = free.p
+    rows = np.nonzero((p.species == DUST) & np.isin(p.ids, list(carried)))[0]
+    rel = p.vel[rows, 2] - _gas_velocity_at(free, rows)[:, 2]
+    w = np.array([carried[int(i)] for i in p.ids[rows]])
+    z = np.abs(p.pos[rows, 2])
+    for lo, hi in ((0.2, 0.7), (0.7, 1.2)):
+        m = (z > lo * H) & (z < hi * H)
+        assert m.sum() > 50
+        ratio = np.sum(rel[m] * w[m]) / np.sum(w[m] ** 2)
+        print(f"|z| {lo}-{hi} H: drift after release / drift carried {ratio:.3f} ({m.sum()} grains)")
+        assert abs(ratio - 1) < 0.10

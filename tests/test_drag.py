@@ -18,7 +18,17 @@ TS = 0.1
 
 
 def _box(
-    eps, br, scheme, dt_over_ts, kernel="double-hump", normalise=True, vd0=1e-3, offset=0.5, ts=TS, attach=0.1
+    eps,
+    br,
+    scheme,
+    dt_over_ts,
+    kernel="double-hump",
+    normalise=True,
+    vd0=1e-3,
+    offset=0.5,
+    ts=TS,
+    attach=0.1,
+    recon="mc",
 ):
     rate = (1 + eps) / ts if br else 1 / ts
     dt = dt_over_ts / rate
@@ -37,6 +47,7 @@ def _box(
             f"drag_normalise={normalise}",
             f"dust_offset={offset}",
             f"drag_attach={attach}",
+            f"drag_reconstruction={recon}",
         ],
     )
     return Simulation(snap), rate, dt
@@ -84,11 +95,15 @@ def test_dustybox_explicit(kernel, eps, br):
         assert rec[:, 3].max() < 1e-10 * abs(dv0)  # gas untouched (only round-off lattice pressure forces)
 
 
+@pytest.mark.parametrize("recon,floor", [("none", 1e-12), ("mc", 1e-10)])
 @pytest.mark.parametrize("br", [True, False])
-def test_dustybox_implicit_first_order_and_stable(br):
+def test_dustybox_implicit_first_order_and_stable(br, recon, floor):
+    """Backward Euler: first order, and at dt = 10 t_s stable, monotonic, relaxed to the terminal state.
+    ``floor``: the relative velocity below which round-off rules; with the reconstruction the dust follows the
+    round-off gradients of the gas velocity (from the lattice's round-off pressure forces) within ~1e-12."""
     errs = []
     for f in (0.2, 0.1, 0.05):
-        sim, rate, dt = _box(1.0, br, "implicit", f)
+        sim, rate, dt = _box(1.0, br, "implicit", f, recon=recon)
         rec, dv0 = _evolve(sim, rate, dt, 3.0)
         exact = dv0 * np.exp(-rate * rec[:, 0])
         errs.append(np.max(np.abs(rec[:, 1] - exact)) / abs(dv0))
@@ -96,13 +111,13 @@ def test_dustybox_implicit_first_order_and_stable(br):
     assert np.all((ratios > 1.8) & (ratios < 2.2)), (errs, ratios)  # error halves when dt halves
     # dt = 10 t_s, with t_s small enough that the step still obeys the gas Courant limit (the implicit kick
     # itself: without backreaction such grains would otherwise be carried by a gas particle, see below)
-    sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3, attach=0.0)
+    sim, rate, dt = _box(1.0, br, "implicit", 10.0, ts=1e-3, attach=0.0, recon=recon)
     rec, dv0 = _evolve(sim, rate, dt, 100.0)
-    live = np.abs(rec[:, 1]) > 1e-12 * abs(dv0)  # above round-off
-    assert live[:3].all()
+    live = np.abs(rec[:, 1]) > floor * abs(dv0)  # above round-off
+    assert live[:2].all()
     assert np.all(rec[live, 1] * dv0 > 0)  # never overshoots: v_d - v_g keeps its sign
     assert np.all(np.diff(np.abs(rec[live, 1])) <= 0)
-    assert abs(rec[-1, 1]) < 1e-12 * abs(dv0)  # relaxed to the terminal state (dv = 0 here)
+    assert abs(rec[-1, 1]) < floor * abs(dv0)  # relaxed to the terminal state (dv = 0 here)
     if br:
         assert rec[:, 2].max() < 1e-12
 
@@ -126,8 +141,7 @@ def test_dustybox_carried_grains_take_the_gas_velocity():
 )
 def test_unnormalised_drag_rates(kernel, offset, expected):
     """Without the kernel-sum normalisation the lattice sum sets the rate (PHYSICS.md section 3): W loses a
-    third
-    of the drag when dust sits on top of gas (BF05's injection), the double hump 3 %."""
+    third of the drag when dust sits on top of gas (BF05's injection), the double hump 3 %."""
     sim, rate, dt = _box(1.0, False, "explicit", 0.02, kernel, normalise=False, offset=offset)
     rec, dv0 = _evolve(sim, rate, dt, 1.0)
     measured = -np.log(rec[-1, 1] / dv0) / (rate * rec[-1, 0])
@@ -164,9 +178,8 @@ def test_stopping_time_continuous_across_epstein_stokes():
 
 def _stratified_pairs(seed=0, n_gas=3000, n_dust=60, H=0.05, h=0.03):
     """Gas in a slab at R = 1 around the midplane with the Gaussian density of a disc of scale height H,
-    grains
-    at 0.5-1.5 H; a CSR list of each grain's gas partners within 2h with stiff, positive pair coefficients
-    (kernel-shaped: the test is about the target velocity the drag relaxes to, not the rate)."""
+    grains at 0.5-1.5 H; a CSR list of each grain's gas partners within 2h with stiff, positive pair
+    coefficients (kernel-shaped: the test is about the target velocity the drag relaxes to, not the rate)."""
     rng = np.random.default_rng(seed)
     gas = np.column_stack(
         [1.0 + rng.uniform(-0.1, 0.1, n_gas), rng.uniform(-0.1, 0.1, n_gas), rng.normal(0.0, H, n_gas)]
@@ -233,6 +246,8 @@ def test_implicit_drag_keeps_grains_with_gas_held_against_vertical_gravity():
         tau,
         np.ones(len(dust), np.int64),
         vout,
+        False,
+        np.zeros((1, 3)),
     )
     ratio = vout[dust, 2] / (tau * hold[dust])
     print(f"grain's kick / the gas's hold at the grain: {ratio.min():.3f}-{ratio.max():.3f}")

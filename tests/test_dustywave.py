@@ -2,8 +2,11 @@
 (tests/exact.py, the 4x4 linear system whose eigenvalues are the roots of the dispersion cubic).
 
 3D periodic slab, dust-to-gas 1, c_s = 1, amplitude 1e-4, 8 x 8 particles across, M6 kernel, hfact 1.3,
-implicit drag with backreaction. Measured L1 errors / amplitude at 64 per wavelength (gas, dust):
-K = 0.01: 0.05 %, 0.02 %; K = 1: 0.18 %, 0.03 %; K = 10: 1.2 %, 1.5 %; K = 100: 14 % (falls with resolution).
+implicit drag with backreaction, the velocity reconstruction of the pair drag (drag_reconstruction = mc)
+unless a test says otherwise. Tolerances (issue 21), L1 error / amplitude at 64 per wavelength: K = 100
+within 2 %, K = 1000 within 5 % (without the reconstruction the overdamped pair drag gives 14 % at K = 100),
+K = 0.01, 1 and 10 within 0.1 %, 0.3 %, 2 % (0.05 %, 0.18 %, 1.2-1.5 % without it); the numbers measured
+are in benchmarks/README.md and the tests print theirs.
 """
 
 import numpy as np
@@ -16,15 +19,24 @@ from dustsph.simulation import Simulation
 A = 1e-4
 
 
-def _l1(K, nx, t_end=1.0, extra=()):
-    snap = setups.make("dustywave", [f"n_x={nx}", f"K={K}", *extra])
-    sim = Simulation(snap)
+def _run(K, nx, t_end=1.0, extra=()):
+    sim = Simulation(setups.make("dustywave", [f"n_x={nx}", f"K={K}", *extra]))
     while sim.time < t_end - 1e-12:
         sim.advance(min(sim.timestep(), t_end - sim.time))
+    return sim
+
+
+def _l1(K, nx, t_end=1.0, extra=()):
+    sim = _run(K, nx, t_end, extra)
     p = sim.p
     g = p.species == 0
     vg, vd, _, _ = dustywave(p.pos[:, 0], sim.time, 1.0, 1.0, K, 1.0, A, 1.0)
-    return np.mean(np.abs(p.vel[g, 0] - vg[g])) / A, np.mean(np.abs(p.vel[~g, 0] - vd[~g])) / A
+    errs = np.mean(np.abs(p.vel[g, 0] - vg[g])) / A, np.mean(np.abs(p.vel[~g, 0] - vd[~g])) / A
+    print(
+        f"K = {K}, {nx} per wavelength {' '.join(extra)}: L1 gas {100 * errs[0]:.3g} %, "
+        f"dust {100 * errs[1]:.3g} %"
+    )
+    return errs
 
 
 def test_dustywave_k1_32_per_wavelength():
@@ -33,11 +45,45 @@ def test_dustywave_k1_32_per_wavelength():
     assert eg < 0.02 and ed < 0.02, (eg, ed)
 
 
+def test_dustywave_strong_drag_reconstructed_32_per_wavelength():
+    """K = 100 at 32 per wavelength: the reconstruction removes most of the overdamping (measured 1.9 % with
+    it against 33 % without, benchmarks/README.md)."""
+    eg, ed = _l1(100.0, 32)
+    assert eg < 0.03 and ed < 0.03, (eg, ed)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("K", [0.01, 1.0, 10.0])
-def test_dustywave_64_per_wavelength(K):
+@pytest.mark.parametrize("K,tol", [(0.01, 0.001), (1.0, 0.003), (10.0, 0.02), (100.0, 0.02), (1000.0, 0.05)])
+def test_dustywave_64_per_wavelength(K, tol):
     eg, ed = _l1(K, 64)
-    assert eg < 0.02 and ed < 0.02, (eg, ed)
+    assert eg < tol and ed < tol, (eg, ed)
+
+
+@pytest.mark.slow
+def test_dustywave_overdamped_without_reconstruction():
+    """The plain pair drag overdamps the strongly coupled wave (h > c_s t_s): the reason for the
+    reconstruction (14 % at K = 100 and 64 per wavelength when it was the only scheme)."""
+    eg, ed = _l1(100.0, 64, extra=("drag_reconstruction=none",))
+    assert eg > 0.05 and ed > 0.05, (eg, ed)
+
+
+def test_reconstructed_implicit_drag_stable_and_first_order():
+    """dt = 20 t_s (each half kick 10 t_s, one drag substep; the hydro Courant limit still holds), K = 1000,
+    16 per wavelength: the reconstruction's forcing, held over the kick, keeps the implicit drag stable (no
+    velocity grows beyond the wave's amplitude) and first order in dt: against a run with dt / 8, halving dt
+    halves the difference."""
+    ts = 0.5 / 1000.0  # rho_g rho_d / (K (rho_g + rho_d))
+    t_end = 0.25
+    runs = {}
+    for f in (20.0, 10.0, 5.0, 2.5):
+        sim = _run(1000.0, 16, t_end, (f"dt_fixed={f * ts}", "drag_substeps=1"))
+        order = np.argsort(sim.p.ids)
+        runs[f] = sim.p.vel[order, 0]
+        assert np.abs(runs[f]).max() < 2 * A  # stable: no growth of the wave (amplitude A)
+    diffs = [np.mean(np.abs(runs[f] - runs[2.5])) for f in (20.0, 10.0)]
+    ratio = diffs[0] / diffs[1]
+    print(f"dt = 20, 10 t_s against 2.5 t_s: mean |dv| {diffs[0]:.3g}, {diffs[1]:.3g}, ratio {ratio:.2f}")
+    assert 1.6 < ratio < 2.6  # first order (2 with a reference at dt -> 0)
 
 
 @pytest.mark.slow

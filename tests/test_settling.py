@@ -266,3 +266,30 @@ def test_stiff_settling_reference_matches_rk4(ts0):
         zs, vs = settling_grain_stiff(z0, 0.0, t, ts0, H, om, n_steps=int(np.ceil(t / 1e-3)))
         assert np.max(np.abs(zs - ze)) < 1e-3 * H
         assert np.max(np.abs(vs - ve)) < 1e-3 * np.max(np.abs(ve))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("recon", ["mc", "none"])
+def test_100um_heights_follow_exact_trajectories_over_six_orbital_times(recon):
+    """100 um in a column 16 particles wide, one dust particle per gas particle, h > 3 c_s t_s at the midplane
+    (the pair drag's overdamped regime, Laibe & Price 2012): with the velocity reconstruction every grain's
+    height follows its exact trajectory in the column's gas, the median of z / z_exact within 10 % at
+    Omega t = 1 ... 6 after injection (issue 21; grains injected above 0.3 H). Without it (recon = none) the
+    heights are only printed: the overdamped drag settles the grains too slowly."""
+    gas, cfg = _relaxed_column(n_xy=16)
+    om, H = cfg["omega"], cfg["H"]
+    sim = Simulation(_with_dust(gas, "100um"), {"drag_reconstruction": recon})
+    g = Grains(sim, cfg)
+    d = sim.p.species == DUST
+    h_d = g._by_id(sim.p.h[d])
+    mid = np.abs(g.z0) < 0.2 * H
+    cs_ts = H * om * g.ts0  # c_s t_s at the midplane
+    assert np.median(h_d[mid]) > 3 * cs_ts, (np.median(h_d[mid]), cs_ts)
+    high = np.abs(g.z0) > 0.3 * H
+    medians = []
+    for t in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0):
+        z, _, _, ze, _ = g.at(t)
+        medians.append(float(np.median(z[high] / ze[high])))
+    print(f"100 um, drag_reconstruction = {recon}: median z / z_exact, Omega t = 1-6: {np.round(medians, 3)}")
+    if recon == "mc":
+        assert np.all(np.abs(np.array(medians) - 1) < 0.10), medians

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..config import apply_settings, check_physics, default_physics
 
-PROBLEMS = ("sod", "box", "dustybox", "dustywave", "settling", "disc")
+PROBLEMS = ("sod", "box", "dustybox", "dustywave", "dustyshock", "settling", "disc")
 
 
 def get(problem: str):

@@ -51,9 +51,8 @@ def _fit(x, y):
 
 def _settling_sample(sim):
     """The dust where the strong-drag comparison is made: mu > 1, resolved (h < H), 20-250 au. Returns the
-    dust
-    rows, Omega and mu there, Garaud's -Omega z / mu (BF05 22) and the dust v_z relative to the gas at the
-    grain (SPH-interpolated)."""
+    dust rows, Omega and mu there, Garaud's -Omega z / mu (BF05 22) and the dust v_z relative to the gas at
+    the grain (SPH-interpolated)."""
     p = sim.p
     d = np.nonzero(p.species == DUST)[0]
     R, om = _omega(sim, p.pos[d])
@@ -124,11 +123,15 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
     strong, strong1 = mu >= MU_STRONG, mu1 >= MU_STRONG
     ref_all, ref = _fit(x1, v1), _fit(x1[strong1], v1[strong1])
     got_all, got = _fit(x, y), _fit(x[strong], y[strong])
-    bins = []
+    bins, off = [], []
     for a, b in [(1, 2), (2, 3), (3, 5), (5, 10), (10, np.inf)]:
         s, s1 = (mu > a) & (mu <= b), (mu1 > a) & (mu1 <= b)
         if s.sum() >= 50 and s1.sum() >= 50:
-            bins.append(f"{a}-{b}: {_fit(x[s], y[s]):.3f} / {_fit(x1[s1], v1[s1]):.3f}")
+            sim_fit, iso_fit = _fit(x[s], y[s]), _fit(x1[s1], v1[s1])
+            bins.append(f"{a}-{b}: {sim_fit:.3f} / {iso_fit:.3f} ({s.sum()} / {s1.sum()} grains)")
+            # issue 21: above mu = 2, every bin of >= 500 grains within 15 % of the isolated grains
+            if a >= 2 and s.sum() >= 500 and s1.sum() >= 500 and abs(sim_fit / iso_fit - 1) >= 0.15:
+                off.append(f"mu {a}-{b}: {sim_fit / iso_fit:.3f}")
     print(
         f"{grain}: slope against -z/mu, simulation / isolated grains: mu > 1 {got_all:.3f} / {ref_all:.3f}; "
         f"mu >= {MU_STRONG} {got:.3f} ({strong.sum()} grains) / {ref:.3f} ({strong1.sum()}); per mu "
@@ -137,6 +140,7 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
     assert strong.sum() > 2000 and strong1.sum() > 2000
     assert abs(ref - 1) < 0.15
     assert abs(got - 1) < 0.25
+    assert not off, f"simulation / isolated grains off by >= 15 % in {off}"
 
 
 def test_10m_grains_stay_where_injected(relaxed_bf05):
