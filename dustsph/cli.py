@@ -2,9 +2,11 @@
 run, relax, add-dust, info, bench here; reduce and plot (:mod:`dustsph.analysis.commands`), summary
 (:mod:`dustsph.summary`) and export (:mod:`dustsph.interop`).
 
-Errors in the input (unknown parameter, bad value, a file that is not a snapshot) print one line
-``dustsph: error: ...`` and exit with code 2, without touching existing outputs; a run that stops on
-NaN/inf or an h that does not converge exits with code 3.
+Errors in the input (unknown parameter, bad value, a file that is not a snapshot, a run directory another
+run holds) print one line ``dustsph: error: ...`` and exit with code 2, without touching existing outputs;
+a run that stops on NaN/inf or an h that does not converge exits with code 3, one whose output cannot be
+written (disk full) with 74, one stopped by SIGTERM/SIGINT after writing its restart file with 75
+(:mod:`dustsph.errors`).
 """
 
 from __future__ import annotations
@@ -64,18 +66,39 @@ def _physics_overrides(args) -> dict:
     return phys
 
 
+def _time_arg(option: str, text, later_than: float | None = None) -> float:
+    """The time of a command-line option (code units or with a unit), finite and > 0 (or > ``later_than``)."""
+    import math
+
+    from .units import parse_time
+
+    t = parse_time(text)
+    if later_than is None and not (math.isfinite(t) and t > 0):
+        raise ValueError(f"{option} {text!r} must be a finite time > 0")
+    if later_than is not None and not (math.isfinite(t) and t > later_than):
+        raise ValueError(f"{option} {text!r} must be finite and later than the initial time {later_than!r}")
+    return t
+
+
+def _checkpoint_arg(args):
+    from .units import parse_wall_time
+
+    return parse_wall_time(args.checkpoint_every) if args.checkpoint_every is not None else None
+
+
 def _cmd_run(args):
     from .driver import run
     from .io import read_snapshot
-    from .units import parse_time
 
     ic = read_snapshot(args.ic)  # validates the file before anything is written
     ic.particles.validate()
-    tmax = parse_time(args.tmax) if args.tmax is not None else None
-    duration = parse_time(args.duration) if args.duration is not None else None
+    tmax = _time_arg("--tmax", args.tmax, ic.time) if args.tmax is not None else None
+    duration = _time_arg("--duration", args.duration) if args.duration is not None else None
     if tmax is None and duration is None:
         raise ValueError("give --tmax (end time) or --duration")
-    dt_out = parse_time(args.dt_out)
+    dt_out = _time_arg("--dt-out", args.dt_out)
+    checkpoint = _checkpoint_arg(args)
+    physics = _physics_overrides(args)
     del ic
     final = run(
         args.ic,
@@ -83,8 +106,9 @@ def _cmd_run(args):
         tmax=tmax,
         dt_out=dt_out,
         duration=duration,
-        physics_overrides=_physics_overrides(args),
+        physics_overrides=physics,
         echo=not args.quiet,
+        checkpoint_every=checkpoint,
     )
     print(final)
 
@@ -93,20 +117,24 @@ def _cmd_relax(args):
     from .atomic import atomic_copy
     from .driver import run
     from .io import read_snapshot
-    from .units import parse_time
 
     ic = read_snapshot(args.ic)
     if ic.particles.count(1):
         raise ValueError(f"{args.ic} holds dust; relax evolves a gas-only disc")
     out = Path(args.output)
     rundir = Path(args.rundir) if args.rundir else out.with_suffix("").with_name(out.stem + "_run")
+    duration = _time_arg("--duration", args.duration)
+    dt_out = _time_arg("--dt-out", args.dt_out)
+    checkpoint = _checkpoint_arg(args)
+    physics = _physics_overrides(args)
     final = run(
         args.ic,
         rundir,
-        duration=parse_time(args.duration),
-        dt_out=parse_time(args.dt_out),
-        physics_overrides=_physics_overrides(args),
+        duration=duration,
+        dt_out=dt_out,
+        physics_overrides=physics,
         echo=not args.quiet,
+        checkpoint_every=checkpoint,
     )
     atomic_copy(final, out)
     print(out)
@@ -179,10 +207,26 @@ def _cmd_bench(args):
     bench_main(args)
 
 
+CHECKPOINT_HELP = (
+    "write a restart file (RUNDIR/checkpoint.h5, only the newest kept; not an output) when this much "
+    "wall-clock time has passed since the last snapshot or checkpoint, e.g. 30min, 2h (for queues that kill "
+    "without warning; SIGTERM and SIGINT always write one)"
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as one line ``dustsph CMD: error: ...`` (exit code 2), like every other
+    input error, instead of the usage text and the message."""
+
+    def error(self, message):
+        sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="dustsph", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="dustsph", description=__doc__.splitlines()[0])
     ap.add_argument("--version", action="version", version=f"dustsph {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True)
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("setup", help="make initial conditions")
     s.add_argument("problem", help="sod, box, dustybox, dustywave, settling, disc")
@@ -213,6 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter"
     )
     s.add_argument("--quiet", action="store_true", help="log to RUNDIR/run.log only")
+    s.add_argument("--checkpoint-every", metavar="WALLTIME", help=CHECKPOINT_HELP)
     s.set_defaults(func=_cmd_run)
 
     s = sub.add_parser("relax", help="evolve a gas-only disc and write the relaxed state")
@@ -227,6 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a physics parameter"
     )
     s.add_argument("--quiet", action="store_true")
+    s.add_argument("--checkpoint-every", metavar="WALLTIME", help=CHECKPOINT_HELP)
     s.set_defaults(func=_cmd_relax)
 
     s = sub.add_parser("add-dust", help="put dust particles on top of the gas of a relaxed snapshot")
@@ -287,28 +333,52 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _one_line(e: BaseException) -> str:
+    """An exception's message on one line (KeyError's quotes dropped)."""
+    msg = " ".join(str(e).split()).strip("'\"")
+    return msg or type(e).__name__
+
+
 def main(argv=None) -> int:
+    """Run the command line ``argv`` (default sys.argv[1:]); returns the exit code (:mod:`dustsph.errors`)."""
+    from .errors import (
+        EXIT_INPUT,
+        EXIT_INTERRUPTED,
+        EXIT_OUTPUT,
+        EXIT_SIMULATION,
+        OutputError,
+        RunInterrupted,
+        SimulationError,
+    )
+
     ap = build_parser()
-    args = ap.parse_args(argv)
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:  # --help, --version, or a usage error already printed
+        return e.code if isinstance(e.code, int) else EXIT_INPUT
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError, KeyError) as e:
-        msg = str(e).strip("'\"")
-        print(f"dustsph: error: {msg}", file=sys.stderr)
-        return 2
+    except RunInterrupted as e:
+        print(f"dustsph: interrupted: {_one_line(e)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OutputError as e:
+        print(f"dustsph: error: {_one_line(e)}", file=sys.stderr)
+        return EXIT_OUTPUT
+    except SimulationError as e:
+        print(f"dustsph: simulation stopped: {_one_line(e)}", file=sys.stderr)
+        return EXIT_SIMULATION
+    except (ValueError, KeyError, OSError) as e:  # OSError: a file that cannot be read or written
+        if isinstance(e, BrokenPipeError):  # output piped into head & co.
+            sys.stderr.close()
+            return 0
+        print(f"dustsph: error: {_one_line(e)}", file=sys.stderr)
+        return EXIT_INPUT
+    except MemoryError as e:
+        print(f"dustsph: error: not enough memory ({_one_line(e)})", file=sys.stderr)
+        return EXIT_INPUT
     except KeyboardInterrupt:
         print("dustsph: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into head & co.
-        sys.stderr.close()
-        return 0
-    except Exception as e:  # SimulationError and friends
-        from .errors import SimulationError
-
-        if isinstance(e, SimulationError):
-            print(f"dustsph: simulation stopped: {e}", file=sys.stderr)
-            return 3
-        raise
     return 0
 
 

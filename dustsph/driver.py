@@ -2,6 +2,20 @@
 (the restart data make the continuation bitwise identical), a log (standard :mod:`logging`: the run
 directory's ``run.log`` and, optionally, the terminal) with progress lines and the disc diagnostics.
 
+What a run survives (:mod:`dustsph.rundir` for the directory's files):
+
+- SIGTERM or SIGINT (:mod:`dustsph.interrupt`): the run stops at the end of the step in progress (a
+  synchronised state with a full evaluation), writes ``checkpoint.h5`` (not an output: it records the output
+  index it continues) and raises :class:`~dustsph.errors.RunInterrupted` (exit code 75); a rerun resumes from
+  the later of the newest output and the checkpoint, bitwise identically.
+- Queues that kill without warning: ``checkpoint_every`` seconds of wall-clock time after the last output or
+  checkpoint, the checkpoint is rewritten (atomically; only the newest is kept, and it is removed once an
+  output supersedes it).
+- A second writer: the run directory is locked (``run.lock``); a stale lock of a dead run is taken over.
+- Damaged files: a snapshot that does not read back whole is moved aside and the newest good one resumed.
+- A failed write (disk full, permissions): :class:`~dustsph.errors.OutputError` (exit code 74) after the
+  partial file was removed; the snapshots already written are intact.
+
 A step that stops with :class:`~dustsph.errors.SimulationError` (NaN/inf, h not converged) writes the last
 state to ``snap_failed.h5`` first.
 """
@@ -11,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import os
 import sys
 import time as _time
@@ -21,12 +36,27 @@ import numpy as np
 from . import __version__, diagnostics, units
 from .config import Physics
 from .drag import REGIME_NAMES
-from .errors import SimulationError
+from .errors import OutputError, RunInterrupted, SimulationError
+from .interrupt import StopSignals
 from .io import list_snapshots, read_snapshot, snapshot_name, write_snapshot
 from .particles import DUST, GAS
+from .rundir import CHECKPOINT_NAME, RunLock, find_restart, remove_leftovers, stale_lock_message
 from .simulation import Simulation
 
 LOGGER = "dustsph.run"
+
+
+class _LogFile(logging.FileHandler):
+    """The run log's file handler: a failed write (disk full) is said once on stderr, in one line, instead of
+    logging's traceback for every record; the run's own outputs report the error that matters."""
+
+    failed = False
+
+    def handleError(self, record) -> None:
+        if not self.failed:
+            self.failed = True
+            err = sys.exc_info()[1]
+            sys.stderr.write(f"dustsph: warning: cannot write to {self.baseFilename}: {err}\n")
 
 
 def _open_log(path: Path, echo: bool) -> logging.Logger:
@@ -35,7 +65,10 @@ def _open_log(path: Path, echo: bool) -> logging.Logger:
     log.setLevel(logging.INFO)
     log.propagate = False
     fmt = logging.Formatter("[%(asctime)s] %(message)s", datefmt="%Y-%m-%d %H:%M:%S")
-    handlers = [logging.FileHandler(path, mode="a", encoding="utf-8")]
+    try:
+        handlers = [_LogFile(path, mode="a", encoding="utf-8")]
+    except OSError as e:
+        raise ValueError(f"cannot write the run log {path}: {e.strerror or e}") from None
     if echo:
         handlers.append(logging.StreamHandler(sys.stderr))
     for h in handlers:
@@ -67,47 +100,130 @@ def run(
     physics_overrides: dict | None = None,
     echo: bool = True,
     progress_every: float = 10.0,
+    checkpoint_every: float | None = None,
 ) -> Path:
     """Evolve the initial conditions ``ic_path`` into ``rundir`` until time ``tmax`` (code units; or for
     ``duration`` from the initial time).
 
-    Resumes from the newest snapshot in ``rundir`` if there is one. Writes ``snap_NNNNN.h5`` every ``dt_out``
-    and ``run.log``. Returns the path of the final snapshot.
+    Resumes from the newest snapshot (or a later checkpoint) in ``rundir`` if there is one. Writes
+    ``snap_NNNNN.h5`` every ``dt_out``, ``run.log``, and with ``checkpoint_every`` (wall-clock seconds)
+    ``checkpoint.h5`` between outputs. Returns the path of the final snapshot.
+
+    Raises
+    ------
+    RunLocked : another run writes to ``rundir`` (a ValueError).
+    RunInterrupted : SIGTERM/SIGINT; the restart file is written.
+    OutputError : a snapshot could not be written.
+    SimulationError : the simulation cannot continue (``snap_failed.h5`` written).
     """
     rundir = Path(rundir)
-    rundir.mkdir(parents=True, exist_ok=True)
-    log = _open_log(rundir / "run.log", echo)
+    if checkpoint_every is not None and not (math.isfinite(checkpoint_every) and checkpoint_every > 0):
+        raise ValueError(f"--checkpoint-every {checkpoint_every!r} must be a time > 0")
     try:
-        return _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log.info)
+        rundir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"cannot create the run directory {rundir}: {e.strerror or e}") from None
+    lock = RunLock(rundir)
+    stale = lock.acquire()  # before the log: a refused second writer leaves no trace in run.log
+    try:
+        log = _open_log(rundir / "run.log", echo)
+        try:
+            if stale:
+                log.info(stale_lock_message(stale))
+            remove_leftovers(rundir, log.info)
+            with StopSignals() as stop:
+                return _run(
+                    ic_path,
+                    rundir,
+                    tmax,
+                    dt_out,
+                    duration,
+                    physics_overrides,
+                    progress_every,
+                    log.info,
+                    stop,
+                    checkpoint_every,
+                )
+        finally:
+            _close_log(log)
     finally:
-        _close_log(log)
+        lock.release()
 
 
-def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log) -> Path:
-    existing = list_snapshots(rundir)
+def _write(path: Path, snap, rundir: Path) -> Path:
+    """write_snapshot, with a failed write (disk full, permissions) as an OutputError naming the file."""
+    try:
+        return write_snapshot(path, snap)
+    except OSError as e:
+        why = " ".join(str(e).split())[:300]
+        good = [p.name for p in list_snapshots(rundir)]
+        kept = f"the outputs written before are intact (newest {good[-1]})" if good else "no output yet"
+        raise OutputError(
+            f"cannot write {path}: {why}; {kept}; make room (or fix the permissions) and rerun the same "
+            "command to resume"
+        ) from None
+
+
+def _checkpoint(sim, config: dict, rundir: Path, index: int, reason: str) -> Path:
+    """Write ``checkpoint.h5``: the current state with its restart data and the output index it continues."""
+    cfg = dict(config)
+    cfg["run"] = {
+        **config["run"],
+        "checkpoint": {
+            "output_index": index,
+            "reason": reason,
+            "written": _time.strftime("%Y-%m-%d %H:%M:%S"),
+        },
+    }
+    return _write(rundir / CHECKPOINT_NAME, sim.snapshot(cfg), rundir)
+
+
+def _drop_checkpoint(rundir: Path) -> None:
+    """Remove ``checkpoint.h5`` once an output supersedes it (only the newest restart point is kept)."""
+    try:
+        (rundir / CHECKPOINT_NAME).unlink()
+    except FileNotFoundError:
+        pass
+
+
+def _run(
+    ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log, stop, checkpoint_every
+) -> Path:
     ic = read_snapshot(ic_path, restart=True)
     t_ic = ic.time
     if tmax is None:
         if duration is None:
             raise ValueError("give --tmax or --duration")
+        if not (math.isfinite(duration) and duration > 0):
+            raise ValueError(f"--duration {duration!r} must be a finite time > 0")
         tmax = t_ic + float(duration)
-    if dt_out is None or not dt_out > 0:
-        raise ValueError(f"--dt-out {dt_out!r} must be > 0")
-    if not tmax > t_ic:
-        raise ValueError(f"--tmax {tmax!r} must be later than the initial time {t_ic!r}")
+    if dt_out is None or not (math.isfinite(dt_out) and dt_out > 0):
+        raise ValueError(f"--dt-out {dt_out!r} must be a finite time > 0")
+    if not (math.isfinite(tmax) and tmax > t_ic):
+        raise ValueError(f"--tmax {tmax!r} must be finite and later than the initial time {t_ic!r}")
+    if (tmax - t_ic) / dt_out > MAX_OUTPUTS:
+        raise ValueError(
+            f"--dt-out {dt_out!r} would write {(tmax - t_ic) / dt_out:.3g} snapshots "
+            f"(more than {MAX_OUTPUTS})"
+        )
     physics = dict(ic.config.get("physics", {}))
     physics.update(physics_overrides or {})
     ic_hash = file_sha256(ic_path)
-    if existing:
-        snap = read_snapshot(existing[-1], restart=True)
+    restart = find_restart(rundir, log)
+    if restart is not None:
+        snap = restart.snap
         recorded = snap.config.get("run", {}).get("ic_sha256")
         if recorded and recorded != ic_hash:
             raise ValueError(
                 f"{rundir} holds a run started from other initial conditions than {ic_path} "
                 "(sha256 differs); use another run directory"
             )
-        index = int(existing[-1].name[5:-3])
-        log(f"resuming from {existing[-1].name} at t={snap.time:.6g} (step {snap.step})")
+        index = restart.index
+        how = ""
+        if restart.path.name == CHECKPOINT_NAME:
+            ck = snap.config["run"]["checkpoint"]
+            how = f", written on {ck.get('reason', '?')} at {ck.get('written', '?')}, after output {index}"
+        log(f"resuming from {restart.path.name} at t={snap.time:.6g} (step {snap.step}{how})")
         run_cfg = snap.config.get("run", {})
         if abs(run_cfg.get("t_start", t_ic) - t_ic) > 0 or run_cfg.get("dt_out", dt_out) != dt_out:
             log(
@@ -138,17 +254,22 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
         f"t={sim.time:.6g} -> {tmax:.6g} (code units; {units.code_to_yr(tmax - sim.time):.4g} yr), "
         f"dt_out={dt_out:.6g}, drag={sim.phys.drag_scheme}, backreaction={sim.phys.backreaction}, "
         f"threads={os.environ.get('NUMBA_NUM_THREADS', 'default')}"
+        + (f", checkpoint every {checkpoint_every:g} s" if checkpoint_every else "")
     )
-    if not existing:
-        write_snapshot(rundir / snapshot_name(0), sim.snapshot(config))
+    if restart is None:
+        _write(rundir / snapshot_name(0), sim.snapshot(config), rundir)
+        _drop_checkpoint(rundir)
     _report_resolution(sim, log)
     wall0 = _time.perf_counter()
-    last_print = wall0
+    last_print = last_restart = wall0
     steps0 = sim.nstep
     t_run0 = sim.time
     next_out = t_ic + (index + 1) * dt_out
     eps = 1e-12 * max(1.0, abs(tmax))
+    saved = rundir / snapshot_name(0) if restart is None else restart.path  # the file holding this state
     while sim.time < tmax - eps:
+        if stop.requested:
+            _stop(sim, config, rundir, index, saved, stop.requested, log)
         target = min(next_out, tmax)
         dt = sim.timestep()
         remaining = target - sim.time
@@ -166,14 +287,25 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
                 pass
             log(f"ERROR: {e}; last state written to {path.name}")
             raise
+        saved = None
+        now = _time.perf_counter()
         if sim.time >= target - eps:
             sim.time = target
             if target >= next_out - eps:
                 index += 1
                 next_out = t_ic + (index + 1) * dt_out
-                write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+                saved = _write(rundir / snapshot_name(index), sim.snapshot(config), rundir)
+                _drop_checkpoint(rundir)
                 _log_output(sim, log, index)
-        now = _time.perf_counter()
+                last_restart = now
+        if checkpoint_every and saved is None and now - last_restart >= checkpoint_every:
+            if sim.time < tmax - eps:
+                saved = _checkpoint(sim, config, rundir, index, "wall-clock")
+                log(
+                    f"checkpoint: t={sim.time:.6g} step {sim.nstep} in {CHECKPOINT_NAME} "
+                    f"({now - last_restart:.0f} s after the last restart point; continues output {index})"
+                )
+                last_restart = now
         if now - last_print > progress_every:
             rate = (sim.nstep - steps0) / (now - wall0)
             frac = (sim.time - t_run0) / max(tmax - t_run0, 1e-300)
@@ -186,7 +318,8 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
     final = list_snapshots(rundir)[-1]
     if abs(read_snapshot(final).time - tmax) > eps:
         index += 1
-        write_snapshot(rundir / snapshot_name(index), sim.snapshot(config))
+        _write(rundir / snapshot_name(index), sim.snapshot(config), rundir)
+        _drop_checkpoint(rundir)
         final = rundir / snapshot_name(index)
     if sim.p.count(DUST):
         try:  # a user can tell at a glance whether the run is trustworthy; never fails the run
@@ -205,6 +338,22 @@ def _run(ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_ev
     )
     _report_resolution(sim, log, "at the end: ")
     return final
+
+
+MAX_OUTPUTS = 1_000_000  # more snapshots than this from one --dt-out is taken for a typing error
+
+
+def _stop(sim, config: dict, rundir: Path, index: int, saved: Path | None, signame: str, log) -> None:
+    """Honour a SIGTERM/SIGINT at a step boundary: write the checkpoint unless the state is in a file
+    already (``saved``: the output just written, or the file the run resumed from), log, raise
+    RunInterrupted."""
+    restart = saved if saved is not None else _checkpoint(sim, config, rundir, index, signame)
+    msg = (
+        f"{signame}: stopped at t={sim.time:.6g} (step {sim.nstep}) at the end of the step in progress; "
+        f"restart in {restart.name}; rerun the same command to resume"
+    )
+    log(msg)
+    raise RunInterrupted(msg, signame, restart)
 
 
 def _log_output(sim: Simulation, log, index: int) -> None:

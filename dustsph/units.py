@@ -132,3 +132,22 @@ def parse_time(text) -> float:
         raise ValueError(
             f"time {text!r}: expected a number (code units) or a number with 'yr' or 'orbits'"
         ) from None
+
+
+_WALL_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
+
+
+def parse_wall_time(text) -> float:
+    """A wall-clock interval in seconds from '30min', '2h', '90s', '1d' or a plain number of seconds; must be
+    finite and > 0 (for ``--checkpoint-every``)."""
+    s = str(text).strip()
+    unit = next((u for u in ("min", "s", "h", "d") if s.endswith(u)), "")
+    try:
+        value = float(s[: len(s) - len(unit)]) if unit else float(s)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(
+            f"wall-clock time {text!r}: expected a number > 0 with a unit s, min, h or d (e.g. 30min)"
+        )
+    return value * _WALL_UNITS.get(unit, 1.0)
