@@ -147,7 +147,7 @@ def check_study(cfg: dict) -> None:
     from .analysis.grid import GridSpec
     from .config import Physics
     from .setups.disc import Params as DiscParams
-    from .units import parse_length_cm
+    from .units import parse_length_cm, parse_wall_time
 
     try:
         DiscParams.from_dict(cfg["disc"], where="disc.")
@@ -171,8 +171,13 @@ def check_study(cfg: dict) -> None:
         seen.append((s, cm))
     for sec in ("relax", "dust"):
         for k in ("duration", "dt_out"):
-            if not _number_of(cfg[sec][k]) > 0:
-                raise ValueError(f"config error: {sec}.{k} = {cfg[sec][k]!r}: a time must be > 0")
+            if not (math.isfinite(_number_of(cfg[sec][k])) and _number_of(cfg[sec][k]) > 0):
+                raise ValueError(f"config error: {sec}.{k} = {cfg[sec][k]!r}: a time must be finite and > 0")
+        if cfg[sec]["checkpoint_every"]:
+            try:
+                parse_wall_time(cfg[sec]["checkpoint_every"])
+            except ValueError as e:
+                raise ValueError(f"config error: {sec}.checkpoint_every: {e}") from None
     initial = cfg.get("initial_gas") or {}
     for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
         path = initial.get(k)

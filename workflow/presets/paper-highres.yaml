@@ -14,12 +14,14 @@ disc:
 relax:
   duration: 8orbits
   dt_out: 0.25orbits
+  checkpoint_every: 30min   # a restart file every 30 min of wall-clock time between snapshots
   resources: {threads: 32, mem_mb: 32000, runtime: 10080}
 
 dust:
   sizes: [100um, 1mm, 1cm, 10cm]
   duration: 8orbits
   dt_out: 100yr
+  checkpoint_every: 30min   # a run killed without warning loses at most ~30 min (and a step)
   resources: {threads: 32, mem_mb: 32000, runtime: 10080}
 
 reduce:

@@ -17,12 +17,14 @@ disc:
 relax:
   duration: 8orbits
   dt_out: 0.25orbits
+  checkpoint_every: 30min   # a restart file every 30 min of wall-clock time between snapshots
   resources: {threads: 16, mem_mb: 8000, runtime: 2880}
 
 dust:
   sizes: [1um, 10um, 100um, 1mm, 1cm, 10cm, 1m, 10m]
   duration: 8orbits
   dt_out: 100yr
+  checkpoint_every: 30min   # a run killed without warning loses at most ~30 min (and a step)
   resources: {threads: 16, mem_mb: 8000, runtime: 2880}
 
 reduce:

@@ -54,15 +54,20 @@ def _digest(obj):
     return hashlib.sha1(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:10]
 
 
+# keys that say how a run is executed, not what it computes: left out of the digests and the provenance, so
+# that changing them resumes the same runs
+RUN_ONLY = ("resources", "checkpoint_every")
+
+
 def stage_config(stage, size=None):
     """The part of the config that determines a stage's outputs (recorded in them as provenance)."""
     c = {"disc": config["disc"], "physics": config["physics"]}
     if config["initial_gas"]["file"]:  # the gas comes from that file (rule import_gas), not from `disc`
         c["initial_gas"] = config["initial_gas"]
     if stage in ("relax", "dust", "reduce", "figures", "summary"):
-        c["relax"] = {k: v for k, v in config["relax"].items() if k != "resources"}
+        c["relax"] = {k: v for k, v in config["relax"].items() if k not in RUN_ONLY}
     if stage in ("dust", "reduce", "figures", "summary"):
-        c["dust"] = {k: v for k, v in config["dust"].items() if k not in ("resources", "sizes")}
+        c["dust"] = {k: v for k, v in config["dust"].items() if k not in RUN_ONLY + ("sizes",)}
         c["dust"]["size"] = size
     if stage in ("reduce", "figures"):
         c["reduce"] = {k: v for k, v in config["reduce"].items() if k != "resources"}
@@ -121,6 +126,18 @@ def set_args(settings):
         v = str(v).lower() if isinstance(v, bool) else v
         out.append(f"--set {k}={v}")
     return " ".join(out)
+
+
+def checkpoint_arg(section):
+    """`--checkpoint-every T` of a simulation stage (relax, dust), or nothing."""
+    every = config[section]["checkpoint_every"]
+    return f"--checkpoint-every {every}" if every else ""
+
+
+# in the shell commands as globals, not params: a changed checkpoint interval must not rerun finished jobs
+# (params are a rerun trigger, the shell command's template is the code trigger)
+RELAX_CHECKPOINT = checkpoint_arg("relax")
+DUST_CHECKPOINT = checkpoint_arg("dust")
 
 
 def res(section, key, attempt=1):

@@ -29,8 +29,9 @@ rule add_dust:
 
 rule evolve_dust:
     """Two-fluid run of one grain size. The snapshots go to an undeclared run directory, from which a killed
-    or timed-out job resumes (--rerun-incomplete, SLURM retries); at the end they are published (hard links)
-    into the declared snapshot folder and the final state is copied to final.h5."""
+    or timed-out job resumes (--rerun-incomplete, SLURM retries; on SIGTERM the run writes a restart file
+    first and exits with code 75); at the end they are published (hard links) into the declared snapshot
+    folder and the final state is copied to final.h5."""
     input:
         rules.add_dust.output,
     output:
@@ -58,7 +59,7 @@ rule evolve_dust:
     shell:
         "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "final=$(python -m dustsph.cli run {input} --duration {params.duration} --dt-out {params.dt_out} "
-        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} "
+        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} {DUST_CHECKPOINT} "
         "-o {params.rundir} 2>> {log}) && "
         "python {params.stamp} publish {params.rundir} --final-snapshot $final --final {output.final} "
         "--snapshots {output.snapshots} --info {params.prov:q} >> {log} 2>&1"

@@ -51,7 +51,7 @@ rule relax_gas:
     shell:
         "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "python -m dustsph.cli relax {input} --duration {params.duration} --dt-out {params.dt_out} "
-        "--rundir {params.rundir} -o {output} >> {log} 2>&1 && "
+        "--rundir {params.rundir} {RELAX_CHECKPOINT} -o {output} >> {log} 2>&1 && "
         "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
 
 

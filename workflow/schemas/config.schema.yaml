@@ -16,6 +16,10 @@ $defs:
         exclusiveMinimum: 0
       - type: string
         pattern: "^([0-9]+\\.?[0-9]*|\\.[0-9]+)([eE][-+]?[0-9]+)?(yr|orbits?)?$"
+  walltime:
+    description: "a wall-clock interval: a number > 0 with a unit s, min, h or d (e.g. 30min), or '' for none"
+    type: string
+    pattern: "^(|([0-9]+\\.?[0-9]*|\\.[0-9]+)(s|min|h|d))$"
   resources:
     type: object
     additionalProperties: false
@@ -66,6 +70,12 @@ properties:
         $ref: "#/$defs/time"
         description: "interval between restart snapshots of the relaxation [code units, yr or orbits]"
         default: 1orbit
+      checkpoint_every:
+        $ref: "#/$defs/walltime"
+        description: >
+          wall-clock interval of the relaxation's restart checkpoints between its snapshots (dustsph relax
+          --checkpoint-every), e.g. 30min or 2h; '' = none (SIGTERM and SIGINT always write one) [s, min, h, d]
+        default: ""
       resources:
         $ref: "#/$defs/resources"
         description: "threads, memory [MB] and wall time [min] of the relax_gas job"
@@ -142,6 +152,13 @@ properties:
         description: "drag of the dust on the gas [true/false] (BF05: false)"
         type: boolean
         default: false
+      checkpoint_every:
+        $ref: "#/$defs/walltime"
+        description: >
+          wall-clock interval of each dust run's restart checkpoints between its snapshots (dustsph run
+          --checkpoint-every), for queues that kill without warning, e.g. 30min; '' = none (SIGTERM and
+          SIGINT always write one) [s, min, h, d]
+        default: ""
       resources:
         $ref: "#/$defs/resources"
         description: "threads, memory [MB] and wall time [min] of each evolve_dust job"
