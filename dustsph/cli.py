@@ -87,7 +87,7 @@ def _checkpoint_arg(args):
 
 
 def _cmd_run(args):
-    from .driver import run
+    from .driver import check_times, run
     from .io import read_snapshot
 
     ic = read_snapshot(args.ic)  # validates the file before anything is written
@@ -97,6 +97,7 @@ def _cmd_run(args):
     if tmax is None and duration is None:
         raise ValueError("give --tmax (end time) or --duration")
     dt_out = _time_arg("--dt-out", args.dt_out)
+    check_times(ic.time, tmax, duration, dt_out)  # before the run directory is made
     checkpoint = _checkpoint_arg(args)
     physics = _physics_overrides(args)
     del ic
@@ -115,16 +116,18 @@ def _cmd_run(args):
 
 def _cmd_relax(args):
     from .atomic import atomic_copy
-    from .driver import run
+    from .driver import check_times, run
     from .io import read_snapshot
 
-    ic = read_snapshot(args.ic)
+    ic = read_snapshot(args.ic)  # validates the file before anything is written
+    ic.particles.validate()
     if ic.particles.count(1):
         raise ValueError(f"{args.ic} holds dust; relax evolves a gas-only disc")
     out = Path(args.output)
     rundir = Path(args.rundir) if args.rundir else out.with_suffix("").with_name(out.stem + "_run")
     duration = _time_arg("--duration", args.duration)
     dt_out = _time_arg("--dt-out", args.dt_out)
+    check_times(ic.time, None, duration, dt_out)
     checkpoint = _checkpoint_arg(args)
     physics = _physics_overrides(args)
     final = run(
@@ -146,6 +149,7 @@ def _cmd_add_dust(args):
 
     out = Path(args.output)
     snap = read_snapshot(args.relaxed)
+    snap.particles.validate()  # NaN or a non-positive mass would go on into the dust run
     new = add_dust(snap, args.grain_size, args.dust_fraction, args.grain_density)
     write_snapshot(out, new)
     print(

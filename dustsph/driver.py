@@ -186,11 +186,12 @@ def _drop_checkpoint(rundir: Path) -> None:
         pass
 
 
-def _run(
-    ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log, stop, checkpoint_every
-) -> Path:
-    ic = read_snapshot(ic_path, restart=True)
-    t_ic = ic.time
+MAX_OUTPUTS = 100_000  # more snapshots than this from one --dt-out is taken for a typing error
+
+
+def check_times(t_ic: float, tmax, duration, dt_out) -> float:
+    """The end time of a run from ``tmax`` or ``duration`` (code units), checked with ``dt_out``: finite,
+    after the initial time ``t_ic``, at most MAX_OUTPUTS snapshots. Raises ValueError naming the option."""
     if tmax is None:
         if duration is None:
             raise ValueError("give --tmax or --duration")
@@ -206,6 +207,15 @@ def _run(
             f"--dt-out {dt_out!r} would write {(tmax - t_ic) / dt_out:.3g} snapshots "
             f"(more than {MAX_OUTPUTS})"
         )
+    return tmax
+
+
+def _run(
+    ic_path, rundir, tmax, dt_out, duration, physics_overrides, progress_every, log, stop, checkpoint_every
+) -> Path:
+    ic = read_snapshot(ic_path, restart=True)
+    t_ic = ic.time
+    tmax = check_times(t_ic, tmax, duration, dt_out)
     physics = dict(ic.config.get("physics", {}))
     physics.update(physics_overrides or {})
     ic_hash = file_sha256(ic_path)
@@ -217,6 +227,11 @@ def _run(
             raise ValueError(
                 f"{rundir} holds a run started from other initial conditions than {ic_path} "
                 "(sha256 differs); use another run directory"
+            )
+        if snap.time > tmax * (1 + 1e-12) + 1e-12:
+            raise ValueError(
+                f"{rundir} has run to t={snap.time:.6g} already, past --tmax {tmax:.6g}; give a later end "
+                "time or another run directory"
             )
         index = restart.index
         how = ""
@@ -338,9 +353,6 @@ def _run(
     )
     _report_resolution(sim, log, "at the end: ")
     return final
-
-
-MAX_OUTPUTS = 1_000_000  # more snapshots than this from one --dt-out is taken for a typing error
 
 
 def _stop(sim, config: dict, rundir: Path, index: int, saved: Path | None, signame: str, log) -> None:

@@ -24,8 +24,8 @@ def add_dust(
     s_cm = units.parse_length_cm(grain_size)
     if not 0.0 < dust_fraction < 1.0:
         raise ValueError(f"dust_fraction={dust_fraction!r} must be between 0 and 1 (exclusive)")
-    if not grain_density_gcc > 0:
-        raise ValueError(f"grain_density={grain_density_gcc!r} g/cm^3 must be > 0")
+    if not (np.isfinite(grain_density_gcc) and grain_density_gcc > 0):
+        raise ValueError(f"grain_density={grain_density_gcc!r} g/cm^3 must be finite and > 0")
     p = snap.particles
     if p.count(DUST):
         raise ValueError("the snapshot already holds dust; add-dust needs a gas-only (relaxed) snapshot")

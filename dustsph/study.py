@@ -79,6 +79,7 @@ def validate_study(cfg: dict, schema: dict | None = None) -> dict:
         yield from props(validator, properties, instance, sub)
 
     validator = validators.extend(Draft202012Validator, {"properties": set_defaults})(schema)
+    _refuse_non_finite(cfg, [])  # NaN passes every bound of a JSON schema (all comparisons are false)
     try:
         validator.validate(cfg)
     except jsonschema.exceptions.ValidationError as err:
@@ -86,6 +87,15 @@ def validate_study(cfg: dict, schema: dict | None = None) -> dict:
         raise ValueError(format_validation_error(err)) from None
     check_study(cfg)
     return cfg
+
+
+def _refuse_non_finite(node, path: list) -> None:
+    """Raise ValueError naming the first number in ``node`` that is NaN or infinite (YAML .nan, .inf)."""
+    if isinstance(node, float) and not math.isfinite(node):
+        raise ValueError(f"config error: {_path(path)} = {node!r} is not valid; expected a finite number")
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for k, v in items:
+        _refuse_non_finite(v, [*path, k])
 
 
 def _table_error(cfg: dict, err) -> None:
@@ -123,7 +133,8 @@ def format_validation_error(err) -> str:
     if not desc and err.parent is not None:
         desc = err.parent.schema.get("description", "")
     why = "is not valid" if err.validator in ("pattern", "oneOf") else f"is not valid ({err.message})"
-    return f"config error: {key} = {err.instance!r} {why}" + (f"; expected {desc}" if desc else "")
+    text = f"config error: {key} = {err.instance!r} {why}" + (f"; expected {desc}" if desc else "")
+    return " ".join(text.split())  # one line: the schema's folded descriptions end in a newline
 
 
 def _path(path) -> str:
@@ -178,6 +189,19 @@ def check_study(cfg: dict) -> None:
                 parse_wall_time(cfg[sec]["checkpoint_every"])
             except ValueError as e:
                 raise ValueError(f"config error: {sec}.checkpoint_every: {e}") from None
+    red, disc = cfg["reduce"], cfg["disc"]
+    if red.get("r_spacing") == "log" and red.get("r_min_au") == 0:
+        raise ValueError(
+            "config error: reduce.r_min_au = 0 needs reduce.r_spacing: linear (log-spaced R from 0)"
+        )
+    if not (cfg.get("initial_gas") or {}).get("file"):  # else the radii come from that file's disc
+        lo = red["r_min_au"] if red.get("r_min_au") is not None else disc["R_in_au"]
+        hi = red["r_max_au"] if red.get("r_max_au") is not None else disc["R_out_au"]
+        if not lo < hi:
+            raise ValueError(
+                f"config error: reduce.r_min_au = {lo:g} must be smaller than reduce.r_max_au = {hi:g} "
+                "(unset values: the disc's R_in_au and R_out_au)"
+            )
     initial = cfg.get("initial_gas") or {}
     for k in ("file", "infile"):  # else Snakemake would quietly set up and relax a disc instead (gas.smk)
         path = initial.get(k)

@@ -181,6 +181,30 @@ def test_bad_physics_fails_in_a_dry_run(workdir, text, key, allowed):
     assert key in line and allowed in line, line
 
 
+@pytest.mark.parametrize("k", range(3))
+def test_fuzzed_configs_fail_in_a_dry_run(workdir, k):
+    """Three of the generated bad configurations of tests/test_fuzz.py (each checked in-process there) through
+    `snakemake -n`: stopped before any job, with the one line naming the key, no traceback."""
+    import random
+
+    import yaml
+    from test_fuzz import SEED, _config_cases, _set
+
+    from dustsph.study import CONFIG_PATH, study_schema
+
+    cases = _config_cases(study_schema(), yaml.safe_load(CONFIG_PATH.read_text()))
+    path, value = random.Random(SEED + k).choice(cases)
+    overlay = {}
+    _set(overlay, path, value)
+    cfg = workdir / "bad.yaml"
+    cfg.write_text(yaml.safe_dump(overlay))
+    proc = run_snakemake(workdir, "-n", "--configfile", cfg, check=False, timeout=120)
+    assert proc.returncode != 0
+    line = next(x for x in proc.stdout.splitlines() if "config error" in x)
+    assert any(str(k) in line for k in path[-2:]), (path, value, line)
+    assert "Traceback" not in proc.stdout and not (workdir / "results").exists()
+
+
 # ------------------------------------------------------------------------------------------------ end to end
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
