@@ -79,7 +79,9 @@ def _evolve(sim, t):
 
 
 def _relaxed_column(n_xy=8, t_relax=4.0, vz_rms_max=1e-3):
-    snap = setups.make("settling", ["grain_size_cm=0", f"n_z={N_Z}", f"n_xy={n_xy}", "damping=3"])
+    snap = setups.make(  # the bare lattice, relaxed here with the damping of the measurements above
+        "settling", ["grain_size_cm=0", "relax_omega_t=0", f"n_z={N_Z}", f"n_xy={n_xy}", "damping=3"]
+    )
     sim = Simulation(snap)
     om = snap.config["setup"]["omega"]
     _evolve(sim, t_relax / om)

@@ -6,14 +6,19 @@ particle masses follow the Gaussian, so h is uniform and the column is resolved 
 number density, BF05 eq. 9, copes with the unequal masses). Epstein drag gives t_s = s rho_int / (rho_g c_s):
 strong drag, terminal velocity -Omega^2 t_s z;
 weak drag, damped oscillation z'' + z'/t_s + Omega^2 z = 0 (PHYSICS.md section 7). With grain_size_cm = 0
-the column holds gas only (relax it, then ``add-dust``).
+the column holds gas only.
 
-Known limits (measured in tests/test_settling.py): the outermost layer of the relaxed lattice buckles, from
-round-off, as exp(3.6 Omega t) and saturates at Omega t ~ 7 with surface h ~ 0.6 H, so runs longer than
-~6 / Omega need n_xy >= 16 (the kernel support must stay below half the box). With one dust particle per gas
-particle, grains that cross the midplane together (St >~ 1) raise the number density that sets h (BF05 eq. 9)
-so much that the gas density estimate, and with it the drag, blows up there; the validation uses tracer dust
-for them.
+The defaults give a column that runs: the lattice is not in equilibrium as built (its surface layers
+expand), so the set-up relaxes the gas for ``relax_omega_t`` / Omega with the velocity damping
+``relax_damping`` Omega before the dust goes in, and the run keeps that damping on the gas only (the gas is
+held in equilibrium while the dust settles through it, as in tests/test_settling.py). The relaxed lattice's
+outermost layer buckles from round-off and saturates within ~10 / Omega with a surface h ~ 0.6 H, so the
+default relaxation outlasts that and the default column is 16 particles wide (the kernel support must stay
+below half the box; narrower columns stop with "kernel support reaches half the periodic box").
+``relax_omega_t = 0`` builds the bare lattice (the validation tests relax it themselves).
+With one dust particle per gas particle, grains that cross the midplane together (St >~ 1) raise the number
+density that sets h (BF05 eq. 9) so much that the gas density estimate, and with it the drag, blows up there;
+the validation uses tracer dust for them.
 """
 
 from __future__ import annotations
@@ -39,10 +44,25 @@ class Params(Table):
     grain_size_cm: float = param(0.01, "grain radius; 0 = gas only", unit="cm", ge=0)
     grain_density_gcc: float = param(1.0, "intrinsic grain density", unit="g/cm^3", gt=0)
     dust_to_gas: float = param(0.01, "dust-to-gas mass ratio", gt=0)
-    n_z: int = param(30, "gas layers across the column", ge=8)
-    n_xy: int = param(6, "particles per side of a layer", ge=4)
-    z_max_H: float = param(3.0, "column half-height in units of H", gt=0)
+    n_z: int = param(30, "gas layers across the column", ge=8, le=2000)
+    n_xy: int = param(
+        16, "particles per side of a layer (the kernel support must stay below half the width)", ge=4, le=2000
+    )
+    z_max_H: float = param(3.0, "column half-height in units of H", gt=0, le=100)
     zeta: float = param(0.1, "artificial viscosity parameter", ge=0)
+    relax_omega_t: float = param(
+        12.0,
+        "relaxation of the gas in the set-up, before the dust goes in; 0 = the lattice as built",
+        unit="1/Omega",
+        ge=0,
+        le=1000,
+    )
+    relax_damping: float = param(
+        3.0,
+        "velocity damping rate of the relaxation, kept on the gas alone in the run (with relax_omega_t > 0)",
+        unit="Omega",
+        ge=0,
+    )
 
 
 PHYSICS = {"eos": "isothermal", "drag_mode": "physical", "av_all_pairs": False}
@@ -78,16 +98,19 @@ def build(p, physics):
         "setup": {"problem": "settling", **p, "H": H, "omega": omega, "rho0": rho0, "z_max": zmax},
         "physics": physics,
     }
+    if p["relax_omega_t"] > 0:
+        gas = _relaxed(gas, cfg, p["relax_omega_t"] / omega, p["relax_damping"] * omega)
+        physics.update(damping=p["relax_damping"] * omega, damping_gas_only=True)
     if p["grain_size_cm"] <= 0:
         return Snapshot(gas, config=cfg)
     physics.update(grain_size_cm=p["grain_size_cm"], grain_density_gcc=p["grain_density_gcc"])
-    dust = Particles(
-        g.copy(),
-        np.zeros((N, 3)),
-        m * p["dust_to_gas"],
-        h.copy(),
+    dust = Particles(  # dust particle N + k on gas particle k, at rest with it
+        gas.pos.copy(),
+        gas.vel.copy(),
+        gas.mass * p["dust_to_gas"],
+        gas.h.copy(),
         np.full(N, DUST, np.int8),
-        N + np.arange(N),
+        N + gas.ids,
     )
     return Snapshot(
         Particles.concatenate([gas, dust]),
@@ -95,4 +118,20 @@ def build(p, physics):
         grain_size_cm=p["grain_size_cm"],
         grain_density_gcc=p["grain_density_gcc"],
         t_inject=0.0,
+    )
+
+
+def _relaxed(gas: Particles, cfg: dict, duration: float, damping: float) -> Particles:
+    """The gas column evolved for ``duration`` (code time) with every velocity damped at rate ``damping``:
+    its hydrostatic equilibrium on the lattice's particles (time and restart data not kept)."""
+    from ..simulation import Simulation
+
+    config = {**cfg, "physics": {**cfg["physics"], "damping": damping, "damping_gas_only": False}}
+    sim = Simulation(Snapshot(gas, config=config))
+    while sim.time < duration * (1 - 1e-12):
+        sim.advance(min(sim.timestep(), duration - sim.time))
+    p = sim.p
+    order = np.argsort(p.ids)  # back in lattice order
+    return Particles(
+        p.pos[order], p.vel[order], p.mass[order], p.h[order], p.species[order], p.ids[order], p.rho[order]
     )
