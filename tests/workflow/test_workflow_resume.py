@@ -1,6 +1,7 @@
 """Resumable runs: a dust run killed with SIGKILL mid-way continues from its last snapshot after
 `snakemake --rerun-incomplete`, without redoing the relaxation, and ends in the same final state as an
-uninterrupted run."""
+uninterrupted run; one stopped by SIGTERM writes its restart file, fails with exit code 75, and Snakemake's
+retry resumes it (the SLURM profile's retries; the same through a real SLURM in test_workflow_slurm.py)."""
 
 from __future__ import annotations
 
@@ -128,3 +129,87 @@ def test_kill_and_resume(workdir):
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+# many block-step cycles per output (dt_max), so that SIGTERM lands between outputs and writes a checkpoint
+SIGTERM_RUN = """
+dust:
+  sizes: [1mm]
+  duration: 1000yr
+  dt_out: 250yr
+physics:
+  dt_max: 0.05
+"""
+
+
+def _dustsph_run(pid: int):
+    """The `dustsph.cli run` process among the descendants of ``pid``, or None."""
+    try:
+        procs = psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return None
+    for p in procs:
+        try:
+            cmd = p.cmdline()
+        except psutil.Error:
+            continue
+        if "dustsph.cli" in cmd and "run" in cmd:
+            return p
+    return None
+
+
+def reference_state(workdir, ic, duration, dt_out, *extra):
+    """The final state of an uninterrupted `dustsph run` of ``ic`` (the rule's options) in ``workdir``."""
+    cmd = [sys.executable, "-m", "dustsph.cli", "run", ic, "--duration", duration, "--dt-out", dt_out]
+    cmd += ["--drag", "implicit", "--backreaction", "off", *extra, "--quiet"]
+    cmd += ["-o", str(workdir / "reference")]
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    done = subprocess.run(cmd, cwd=workdir, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return _state(done.stdout.strip().splitlines()[-1])
+
+
+def test_sigterm_then_retry_resumes(workdir):
+    """SIGTERM to the running dust job: it writes checkpoint.h5 and exits with 75; Snakemake's retry
+    (--retries 1) resumes from the checkpoint and the final state is the uninterrupted run's."""
+    cfg = workdir / "term.yaml"
+    cfg.write_text(SIGTERM_RUN)
+    run_snakemake(workdir, "results/dust/1mm/ic.h5", "--cores", "1", "--configfile", TINY, cfg)
+    proc = subprocess.Popen(
+        snakemake_cmd(TARGET, "--cores", "1", "--retries", "1", "--configfile", TINY, cfg),
+        cwd=workdir,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.time() + 300
+        job = None
+        while time.time() < deadline and proc.poll() is None:
+            job = job or _dustsph_run(proc.pid)
+            snaps = sorted((workdir / "results" / "runs" / "dust").glob("1mm-*/snap_*.h5"))
+            if job is not None and len(snaps) >= 2:
+                break
+            time.sleep(0.02)
+        assert job is not None and proc.poll() is None, "the dust run ended before it could be stopped"
+        job.send_signal(signal.SIGTERM)
+        out = proc.communicate(timeout=600)[0]
+    finally:
+        _kill_tree(proc.pid)
+    assert proc.returncode == 0, out[-4000:]
+    rundir = snaps[0].parent
+    runlog = (rundir / "run.log").read_text()
+    assert "SIGTERM: stopped at t=" in runlog and "restart in checkpoint.h5" in runlog, runlog[-3000:]
+    assert "resuming from checkpoint.h5" in runlog
+    rulelog = (workdir / "results" / "dust" / "1mm" / "evolve_dust.log").read_text()
+    assert "resuming from checkpoint.h5" in rulelog  # the retry's log (Snakemake removed the first one's)
+    assert "Error in rule evolve_dust" in out and "Trying to restart job" in out  # exit 75, then the retry
+    assert not (rundir / "checkpoint.h5").exists()
+    published = sorted((workdir / "results" / "dust" / "1mm" / "snapshots").glob("*.h5"))
+    assert [p.name for p in published] == [f"snap_{k:05d}.h5" for k in range(5)]  # no checkpoint among them
+    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.05")
+    a = _state(workdir / TARGET)
+    assert a.keys() == ref.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], ref[k], err_msg=k)
