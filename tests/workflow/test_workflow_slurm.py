@@ -3,11 +3,13 @@
 The fixture starts munged (as user munge), slurmctld and slurmd (as root) with a one-node slurm.conf
 (2 CPUs, select/cons_tres, MinJobAge=600, no accounting database) and stops them at the end. Snakemake
 then runs the tiny study with ``--workflow-profile workflow/profiles/slurm --slurm-status-command squeue``:
-every job goes through sbatch. The test needs root and the Debian packages slurm-wlm and munge (`.ci/run`
-installs them); without them it is skipped with the reason. SLURM's client tools only read
-/etc/slurm/slurm.conf inside jobs (the executor drops SLURM_* variables such as SLURM_CONF), so the test
-writes that file, marked as its own, and removes it afterwards; it never replaces a slurm.conf it did not
-write.
+every job goes through sbatch. A second test stops a running dust job with ``scancel --signal=TERM`` (what
+SLURM sends at a time limit or a preemption): the job writes its restart file and fails with exit code 75,
+the profile's retry resumes it, and the final state is that of an uninterrupted run. The tests need root
+and the Debian packages slurm-wlm and munge (`.ci/run` installs them); without them they are skipped with
+the reason. SLURM's client tools only read /etc/slurm/slurm.conf inside jobs (the executor drops SLURM_*
+variables such as SLURM_CONF), so the test writes that file, marked as its own, and removes it afterwards;
+it never replaces a slurm.conf it did not write.
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
-from workflow_helpers import REPO, TINY, job_counts, run_snakemake
+from test_workflow_resume import SIGTERM_RUN, TARGET, _kill_tree, _state, reference_state
+from workflow_helpers import REPO, TINY, job_counts, run_snakemake, snakemake_cmd
 
 CONF = Path("/etc/slurm/slurm.conf")
 MARKER = "# written by dustsph tests/workflow/test_workflow_slurm.py"
@@ -220,3 +224,79 @@ def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
     # the simulation jobs ran inside SLURM allocations with their threads
     log = (workdir / "results" / "dust" / "1mm" / "evolve_dust.log").read_text()
     assert "threads=1" in log
+
+
+def _running_job(rule: str) -> str | None:
+    """The SLURM id of the running job of ``rule`` (the executor's comment 'rule_NAME...'), or None."""
+    r = subprocess.run(["squeue", "-h", "-o", "%i|%k|%T"], capture_output=True, text=True, timeout=30)
+    for line in r.stdout.splitlines():
+        jobid, comment, state = (line.split("|") + ["", ""])[:3]
+        if comment.startswith(f"rule_{rule}") and state == "RUNNING":
+            return jobid
+    return None
+
+
+def test_slurm_sigterm_and_retry_resume(slurm_cluster, workdir):
+    """`scancel --signal=TERM` to the running dust job: dustsph stops at the end of its step, writes
+    checkpoint.h5 and exits with 75 (the job FAILED); the SLURM profile's retry resumes from the checkpoint
+    and the published final state is bitwise that of an uninterrupted run."""
+    cfg = workdir / "term.yaml"
+    cfg.write_text(SIGTERM_RUN)
+    run_snakemake(workdir, "results/dust/1mm/ic.h5", "--cores", "1", "--configfile", TINY, cfg)  # locally
+    cmd = snakemake_cmd(
+        TARGET,
+        "--workflow-profile",
+        REPO / "workflow" / "profiles" / "slurm",
+        "--configfile",
+        TINY,
+        cfg,
+        "--slurm-status-command",
+        "squeue",
+        "--slurm-init-seconds-before-status-checks",
+        "2",
+        "--slurm-no-account",
+        "--default-resources",
+        f"slurm_partition={slurm_cluster['partition']}",
+        "mem_mb=1000",
+        "runtime=10",
+        "--jobs",
+        "1",
+        "--latency-wait",
+        "10",
+        "--retries",
+        "1",
+    )
+    proc = subprocess.Popen(
+        cmd, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.time() + 600
+        jobid = None
+        while time.time() < deadline and proc.poll() is None:
+            jobid = jobid or _running_job("evolve_dust")
+            snaps = sorted((workdir / "results" / "runs" / "dust").glob("1mm-*/snap_*.h5"))
+            if jobid and len(snaps) >= 2:
+                break
+            time.sleep(0.05)
+        assert jobid and proc.poll() is None, "the dust job ended before it could be signalled"
+        subprocess.run(["scancel", "--signal=TERM", jobid], check=True, timeout=30)
+        out = proc.communicate(timeout=900)[0]
+    finally:
+        _kill_tree(proc.pid)
+    if proc.returncode != 0:
+        logs = "\n".join(
+            f"== {p}\n{p.read_text()[-3000:]}" for p in sorted(workdir.glob(".snakemake/slurm_logs/**/*.log"))
+        )
+        raise AssertionError(f"SLURM run failed:\n{out[-6000:]}\n{logs}")
+    first = subprocess.run(["scontrol", "show", "job", jobid], capture_output=True, text=True, timeout=30)
+    assert "JobState=FAILED" in first.stdout, first.stdout  # the batch script's code: the jobstep's 1
+    assert out.count("has been submitted with SLURM jobid") == 2  # the stopped job and its retry
+    rundir = snaps[0].parent
+    runlog = (rundir / "run.log").read_text()
+    assert "SIGTERM: stopped at t=" in runlog and "restart in checkpoint.h5" in runlog, runlog[-3000:]
+    assert "resuming from checkpoint.h5" in runlog
+    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.05")
+    a = _state(workdir / TARGET)
+    assert a.keys() == ref.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], ref[k], err_msg=k)

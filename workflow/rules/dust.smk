@@ -57,7 +57,9 @@ rule evolve_dust:
     conda:
         ENV
     shell:
-        "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
+        # `trap true TERM`: on SIGTERM (a SLURM time limit signals the whole job step) the shell waits for
+        # dustsph to write its restart file and passes on its exit code 75 instead of dying first
+        "trap true TERM; export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "final=$(python -m dustsph.cli run {input} --duration {params.duration} --dt-out {params.dt_out} "
         "--drag {params.drag} --backreaction {params.backreaction} {params.physics} {DUST_CHECKPOINT} "
         "-o {params.rundir} 2>> {log}) && "

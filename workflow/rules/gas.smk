@@ -49,7 +49,8 @@ rule relax_gas:
     conda:
         ENV
     shell:
-        "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
+        # on SIGTERM the shell waits for dustsph's restart file and exit code 75 (dust.smk, evolve_dust)
+        "trap true TERM; export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "python -m dustsph.cli relax {input} --duration {params.duration} --dt-out {params.dt_out} "
         "--rundir {params.rundir} {RELAX_CHECKPOINT} -o {output} >> {log} 2>&1 && "
         "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
