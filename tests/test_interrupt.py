@@ -24,8 +24,8 @@ from dustsph.errors import EXIT_INTERRUPTED
 from dustsph.io import list_snapshots, read_snapshot
 from dustsph.rundir import CHECKPOINT_NAME
 
-DURATION, DT_OUT = "300yr", "150yr"
-CAP = ["--set", "dt_max=0.01"]  # ~300 cycles of at most 0.01 code units
+DURATION, DT_OUT = "600yr", "300yr"
+CAP = ["--set", "dt_max=0.01"]  # ~380 cycles of at most 0.01 code units
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_sigterm_at_three_random_moments_resumes_bitwise(disc_ic, reference, tmp
     ref, loop_wall = reference
     dt_out = read_snapshot(ref).config["run"]["dt_out"]
     rng = random.Random(20261219)
-    moments = sorted(rng.uniform(0.15, 0.85) for _ in range(3))
+    moments = [rng.uniform(a, a + 0.2) for a in (0.1, 0.3, 0.5)]  # spread; the load varies the speed
     for k, frac in enumerate(moments):
         rundir = tmp_path / f"term{k}"
         proc = _start(_run_args(ic, rundir))
