@@ -36,6 +36,11 @@ class SnapshotError(ValueError):
     """A file is not a readable dustsph snapshot."""
 
 
+class SchemaVersionError(SnapshotError):
+    """A dustsph snapshot of a schema version this dustsph does not read (written by a newer one): not damage,
+    so a run directory holding it is not resumed over it."""
+
+
 @dataclass
 class Snapshot:
     """A snapshot in memory: particles plus metadata (code units)."""
@@ -139,7 +144,7 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
             raise SnapshotError(f"{path}: not a dustsph snapshot (HDF5 file without schema={SCHEMA!r})")
         ver = int(f.attrs.get("schema_version", -1))
         if ver not in READABLE_VERSIONS:
-            raise SnapshotError(
+            raise SchemaVersionError(
                 f"{path}: snapshot schema version {ver}, this dustsph reads "
                 f"{', '.join(map(str, READABLE_VERSIONS))}"
             )

@@ -12,7 +12,7 @@ there, ``run.lock``.
   with a message. Where the file system has no locks the pid of the holder is checked on this host.
 - :func:`find_restart`: the newest valid output, or the checkpoint if it is later and continues that output.
   A file that cannot be read back whole is moved aside to ``NAME.damaged`` (never deleted) with a warning
-  naming it, and the next older one is tried.
+  naming it, and the next older one is tried; one of a newer schema version stops the run instead.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .io import SNAP_RE, Snapshot, SnapshotError, list_snapshots, read_snapshot
+from .io import SNAP_RE, SchemaVersionError, Snapshot, SnapshotError, list_snapshots, read_snapshot
 
 LOCK_NAME = "run.lock"
 CHECKPOINT_NAME = "checkpoint.h5"
@@ -199,6 +199,8 @@ def _read_whole(path: Path) -> tuple[Snapshot | None, str]:
     try:
         snap = read_snapshot(path, restart=True)
         snap.particles.validate()
+    except SchemaVersionError as e:  # a newer dustsph's run: say so, leave it alone
+        raise ValueError(f"{e}; resume this run with the dustsph that wrote it") from None
     except (SnapshotError, OSError, KeyError, ValueError, TypeError, IndexError) as e:
         text = str(e).replace(f"{path}: ", "").strip()
         return None, text.splitlines()[0][:200] if text else type(e).__name__

@@ -218,3 +218,16 @@ def test_superseded_and_orphan_checkpoints(mixture_ic, full_run, tmp_path):  # n
     log = (rundir / "run.log").read_text()
     assert "checkpoint.h5 continues output 5, but the newest valid output is snap_00003.h5" in log
     assert (rundir / "checkpoint.h5.unused").exists() and "resuming from snap_00003.h5" in log
+
+
+def test_newer_schema_is_not_damage(mixture_ic, tmp_path):  # noqa: F811
+    """A snapshot of a schema version this dustsph does not read (a newer dustsph's run) is left alone: the
+    run stops with a ValueError (exit code 2) saying so, instead of moving it aside and recomputing."""
+    rundir = tmp_path / "r"
+    run(mixture_ic, rundir, tmax=0.1, dt_out=0.1, echo=False)
+    with h5py.File(rundir / "snap_00001.h5", "r+") as f:
+        f.attrs["schema_version"] = 99
+    with pytest.raises(ValueError, match="schema version 99.*resume this run with the dustsph that wrote it"):
+        run(mixture_ic, rundir, tmax=0.3, dt_out=0.1, echo=False)
+    assert [p.name for p in list_snapshots(rundir)] == ["snap_00000.h5", "snap_00001.h5"]
+    assert not list(rundir.glob("*.damaged"))
