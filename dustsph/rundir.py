@@ -121,8 +121,12 @@ class RunLock:
             "started": time.strftime("%Y-%m-%d %H:%M:%S"),
             "command": " ".join(["dustsph", *sys.argv[1:]]) if sys.argv else "dustsph",
         }
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
+        except OSError as e:  # a full disk
+            os.close(fd)
+            raise ValueError(f"cannot write to the run directory {self.rundir}: {e.strerror or e}") from None
         self.fd = fd
         return previous or None
 
@@ -162,12 +166,16 @@ def stale_lock_message(previous: dict) -> str:
 
 
 def _read_info(fd) -> dict:
+    """The holder recorded in an open lock file ({} if empty; pid '?' if unreadable)."""
     try:
         raw = os.pread(fd, 65536, 0)
+    except OSError:
+        return {"pid": "?"}
+    try:
         info = json.loads(raw.decode() or "{}")
-    except (OSError, ValueError, UnicodeDecodeError):
-        return {"pid": "?"} if raw else {}
-    return info if isinstance(info, dict) else {}
+    except (ValueError, UnicodeDecodeError):
+        return {"pid": "?"}
+    return info if isinstance(info, dict) else {"pid": "?"}
 
 
 @dataclass
