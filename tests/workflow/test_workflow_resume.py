@@ -137,6 +137,7 @@ dust:
   sizes: [1mm]
   duration: 1000yr
   dt_out: 250yr
+  checkpoint_every: 1h
 physics:
   dt_max: 0.05
 """
@@ -208,6 +209,10 @@ def test_sigterm_then_retry_resumes(workdir):
     assert not (rundir / "checkpoint.h5").exists()
     published = sorted((workdir / "results" / "dust" / "1mm" / "snapshots").glob("*.h5"))
     assert [p.name for p in published] == [f"snap_{k:05d}.h5" for k in range(5)]  # no checkpoint among them
+    assert "--checkpoint-every 1h" in out  # the interval reaches the command line...
+    cfg.write_text(SIGTERM_RUN.replace("checkpoint_every: 1h", "checkpoint_every: 20min"))
+    dry = run_snakemake(workdir, TARGET, "-n", "--configfile", TINY, cfg).stdout
+    assert "Nothing to be done" in dry, dry[-3000:]  # ...and changing it reruns nothing
     ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.05")
     a = _state(workdir / TARGET)
     assert a.keys() == ref.keys()

@@ -129,15 +129,10 @@ def set_args(settings):
 
 
 def checkpoint_arg(section):
-    """`--checkpoint-every T` of a simulation stage (relax, dust), or nothing."""
+    """`--checkpoint-every T` of a simulation stage (relax, dust), or nothing. The rules take it as a resource,
+    not a param: params are a rerun trigger, and a changed checkpoint interval must not rerun finished jobs."""
     every = config[section]["checkpoint_every"]
     return f"--checkpoint-every {every}" if every else ""
-
-
-# in the shell commands as globals, not params: a changed checkpoint interval must not rerun finished jobs
-# (params are a rerun trigger, the shell command's template is the code trigger)
-RELAX_CHECKPOINT = checkpoint_arg("relax")
-DUST_CHECKPOINT = checkpoint_arg("dust")
 
 
 def res(section, key, attempt=1):

@@ -54,6 +54,7 @@ rule evolve_dust:
     resources:
         mem_mb=res("dust", "mem_mb"),
         runtime=lambda wildcards, attempt: res("dust", "runtime", attempt),
+        checkpoint=checkpoint_arg("dust"),  # a resource: how the run is executed, no rerun trigger (common.smk)
     conda:
         ENV
     shell:
@@ -61,7 +62,7 @@ rule evolve_dust:
         # dustsph to write its restart file and passes on its exit code 75 instead of dying first
         "trap true TERM; export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "final=$(python -m dustsph.cli run {input} --duration {params.duration} --dt-out {params.dt_out} "
-        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} {DUST_CHECKPOINT} "
+        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} {resources.checkpoint} "
         "-o {params.rundir} 2>> {log}) && "
         "python {params.stamp} publish {params.rundir} --final-snapshot $final --final {output.final} "
         "--snapshots {output.snapshots} --info {params.prov:q} >> {log} 2>&1"

@@ -46,13 +46,14 @@ rule relax_gas:
     resources:
         mem_mb=res("relax", "mem_mb"),
         runtime=lambda wildcards, attempt: res("relax", "runtime", attempt),
+        checkpoint=checkpoint_arg("relax"),  # a resource: how the run is executed, no rerun trigger (common.smk)
     conda:
         ENV
     shell:
         # on SIGTERM the shell waits for dustsph's restart file and exit code 75 (dust.smk, evolve_dust)
         "trap true TERM; export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "python -m dustsph.cli relax {input} --duration {params.duration} --dt-out {params.dt_out} "
-        "--rundir {params.rundir} {RELAX_CHECKPOINT} -o {output} >> {log} 2>&1 && "
+        "--rundir {params.rundir} {resources.checkpoint} -o {output} >> {log} 2>&1 && "
         "python {params.stamp} stamp {output} --info {params.prov:q} >> {log} 2>&1"
 
 
