@@ -29,8 +29,9 @@ rule add_dust:
 
 rule evolve_dust:
     """Two-fluid run of one grain size. The snapshots go to an undeclared run directory, from which a killed
-    or timed-out job resumes (--rerun-incomplete, SLURM retries); at the end they are published (hard links)
-    into the declared snapshot folder and the final state is copied to final.h5."""
+    or timed-out job resumes (--rerun-incomplete, SLURM retries; on SIGTERM the run writes a restart file
+    first and exits with code 75); at the end they are published (hard links) into the declared snapshot
+    folder and the final state is copied to final.h5."""
     input:
         rules.add_dust.output,
     output:
@@ -53,12 +54,15 @@ rule evolve_dust:
     resources:
         mem_mb=res("dust", "mem_mb"),
         runtime=lambda wildcards, attempt: res("dust", "runtime", attempt),
+        checkpoint=checkpoint_arg("dust"),  # a resource: how the run is executed, no rerun trigger (common.smk)
     conda:
         ENV
     shell:
-        "export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
+        # `trap true TERM`: on SIGTERM (a SLURM time limit signals the whole job step) the shell waits for
+        # dustsph to write its restart file and passes on its exit code 75 instead of dying first
+        "trap true TERM; export NUMBA_NUM_THREADS={threads} OMP_NUM_THREADS=1; "
         "final=$(python -m dustsph.cli run {input} --duration {params.duration} --dt-out {params.dt_out} "
-        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} "
+        "--drag {params.drag} --backreaction {params.backreaction} {params.physics} {resources.checkpoint} "
         "-o {params.rundir} 2>> {log}) && "
         "python {params.stamp} publish {params.rundir} --final-snapshot $final --final {output.final} "
         "--snapshots {output.snapshots} --info {params.prov:q} >> {log} 2>&1"
