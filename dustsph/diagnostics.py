@@ -135,8 +135,11 @@ def velocity_dispersion(pos, vel, cs, omega, ranges, cells_per_range: int = 16, 
             mean = np.bincount(inv, v) / cnt
             k = cnt[inv]
             ok = k > 1
-            row[f"sigma_{name}_local"] = float(
-                np.sqrt(np.sum((v - mean[inv])[ok] ** 2 * (k[ok] / (k[ok] - 1.0))) / ok.sum())
+            # None where every cell of the range holds a single particle (no local mean to measure about)
+            row[f"sigma_{name}_local"] = (
+                float(np.sqrt(np.sum((v - mean[inv])[ok] ** 2 * (k[ok] / (k[ok] - 1.0))) / ok.sum()))
+                if ok.any()
+                else None
             )
         out[(lo, hi)] = row
     return out

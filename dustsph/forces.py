@@ -20,11 +20,12 @@ term at h ~ H for beta = 1-2).
 With ``av_switch = reconstructed`` the beta term acts instead on what is left of the pair's approach after
 each particle's velocity is reconstructed linearly to the pair's midpoint,
 v_ij.r_ij - Phi_ij (a_i + a_j) / 2 with a_i = r_ij.(grad v)_i r_ij (the gradient linearly exact,
-:func:`velocity_gradients`) and the van Leer limiter Phi_ij = 4 a_i a_j / (a_i + a_j)^2 (0 where the two
-slopes disagree in sign), as in Frontiere, Raskin & Owen (2017) and Rosswog (2020): zero in any linear
-flow (no shear viscosity from beta in a smooth disc), the full term where the velocities of neighbours are
-uncorrelated (particle noise) and where the slopes of the two sides differ (shocks). It never exceeds the
-unswitched term of the same pair and acts only on pairs that approach.
+:func:`dustsph.density.compute_densities`) and the van Leer limiter
+Phi_ij = 4 a_i a_j / (a_i + a_j)^2 (0 where the two slopes disagree in sign), as in Frontiere, Raskin &
+Owen (2017) and Rosswog (2020): zero in any linear flow (no shear viscosity from beta in a smooth disc), the
+full term where the velocities of neighbours are uncorrelated (particle noise) and where the slopes of the
+two sides differ (shocks). It never exceeds the unswitched term of the same pair and acts only on pairs that
+approach.
 Dust feels no pressure and no viscosity of its own (BF05 section 3.3). Drag lives in :mod:`dustsph.drag`.
 """
 
@@ -147,57 +148,6 @@ def reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx):
     if vdotr < 0.0:
         return 0.0 if v > 0.0 else (v if v > vdotr else vdotr)
     return 0.0 if v < 0.0 else (v if v < vdotr else vdotr)
-
-
-@nb.njit(cache=True, parallel=True)
-def velocity_gradients(targets, offs, nbr, pos, vel, mass, h, species, rho_own, box, kk, dvdx):
-    """The gas velocity gradient (grad v)_ab = d v_a / d x_b at the gas targets (row-major into dvdx[i, :9];
-    0 at dust targets and where the gas neighbours do not span three dimensions), from the gas neighbours
-    with the particle's own h: G = D C^-1, D = sum_j V_j (v_j - v_i) (x) grad_i W_ij,
-    C = sum_j V_j (r_j - r_i) (x) grad_i W_ij, V_j = m_j / rho_j: exact for any linear field in any
-    particle arrangement (Price 2012, eq. 81)."""
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        d = np.zeros(9)
-        c = np.zeros(9)
-        if species[i] == GAS:
-            hi = h[i]
-            for k in range(offs[t], offs[t + 1]):
-                j = nbr[k]
-                if j == i or species[j] != GAS:
-                    continue
-                dx, dy, dz, r2 = separation(pos, i, j, box)
-                f = mass[j] / rho_own[j] * kernel_fk(np.sqrt(r2), hi, kk)  # grad_i W = f (r_i - r_j)
-                g = (f * dx, f * dy, f * dz)
-                dv = (vel[j, 0] - vel[i, 0], vel[j, 1] - vel[i, 1], vel[j, 2] - vel[i, 2])
-                dr = (-dx, -dy, -dz)
-                for a in range(3):
-                    for b in range(3):
-                        d[3 * a + b] += dv[a] * g[b]
-                        c[3 * a + b] += dr[a] * g[b]
-        det = (
-            c[0] * (c[4] * c[8] - c[5] * c[7])
-            - c[1] * (c[3] * c[8] - c[5] * c[6])
-            + c[2] * (c[3] * c[7] - c[4] * c[6])
-        )
-        scale = abs(c[0]) + abs(c[4]) + abs(c[8])
-        if species[i] != GAS or not abs(det) > 1e-6 * scale * scale * scale:
-            for a in range(9):
-                dvdx[i, a] = 0.0
-            continue
-        inv = np.empty(9)
-        inv[0] = (c[4] * c[8] - c[5] * c[7]) / det
-        inv[1] = (c[2] * c[7] - c[1] * c[8]) / det
-        inv[2] = (c[1] * c[5] - c[2] * c[4]) / det
-        inv[3] = (c[5] * c[6] - c[3] * c[8]) / det
-        inv[4] = (c[0] * c[8] - c[2] * c[6]) / det
-        inv[5] = (c[2] * c[3] - c[0] * c[5]) / det
-        inv[6] = (c[3] * c[7] - c[4] * c[6]) / det
-        inv[7] = (c[1] * c[6] - c[0] * c[7]) / det
-        inv[8] = (c[0] * c[4] - c[1] * c[3]) / det
-        for a in range(3):
-            for b in range(3):
-                dvdx[i, 3 * a + b] = d[3 * a] * inv[b] + d[3 * a + 1] * inv[3 + b] + d[3 * a + 2] * inv[6 + b]
 
 
 @nb.njit(cache=True, parallel=True)

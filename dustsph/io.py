@@ -2,14 +2,13 @@
 
 Root attributes: ``schema`` ('dustsph-snapshot'), ``schema_version``, ``time`` (code units), ``step``,
 ``umass_g``, ``udist_cm``, ``utime_s``, ``dustsph_version``, ``config`` (the run's resolved configuration,
-JSON), ``accreted_mass`` and ``escaped_mass`` (code units, [gas, dust]), ``accreted_count``,
-``escaped_count`` ([gas, dust]), ``initial_mass`` ([gas, dust]), ``t_inject`` (the dust injection time, code
-units; absent without dust; schema 2: version 1 files kept it in the configuration, from where it is read).
-Groups ``gas`` and ``dust`` (dust absent before injection), each with datasets ``position`` (N,3),
-``velocity`` (N,3), ``mass`` (N), ``smoothing_length`` (N), ``density`` (N), ``id`` (N, int64).
-Dust group attributes: ``grain_size_cm``, ``grain_density_gcc``.
-Files are written atomically (:mod:`dustsph.atomic`), so a killed writer never leaves a half-written file
-under the final name; a reader rejects files of another schema.
+JSON), ``accreted_mass`` and ``escaped_mass`` (code units, [gas, dust]), ``accreted_count``, ``escaped_count``
+([gas, dust]), ``initial_mass`` ([gas, dust]), ``t_inject`` (the dust injection time, code units; absent
+without dust; schema 2: version 1 files kept it in the configuration, from where it is read). Groups ``gas``
+and ``dust`` (dust absent before injection), each with datasets ``position`` (N,3), ``velocity`` (N,3),
+``mass`` (N), ``smoothing_length`` (N), ``density`` (N), ``id`` (N, int64). Dust group attributes:
+``grain_size_cm``, ``grain_density_gcc``. Files are written atomically (:mod:`dustsph.atomic`), so a killed
+writer never leaves a half-written file under the final name; a reader rejects files of another schema.
 """
 
 from __future__ import annotations
@@ -34,6 +33,11 @@ SNAP_RE = re.compile(r"^snap_(\d{5,})\.h5$")
 
 class SnapshotError(ValueError):
     """A file is not a readable dustsph snapshot."""
+
+
+class SchemaVersionError(SnapshotError):
+    """A dustsph snapshot of a schema version this dustsph does not read (written by a newer one): not damage,
+    so a run directory holding it is not resumed over it."""
 
 
 @dataclass
@@ -139,7 +143,7 @@ def read_snapshot(path, restart: bool = False) -> Snapshot:
             raise SnapshotError(f"{path}: not a dustsph snapshot (HDF5 file without schema={SCHEMA!r})")
         ver = int(f.attrs.get("schema_version", -1))
         if ver not in READABLE_VERSIONS:
-            raise SnapshotError(
+            raise SchemaVersionError(
                 f"{path}: snapshot schema version {ver}, this dustsph reads "
                 f"{', '.join(map(str, READABLE_VERSIONS))}"
             )

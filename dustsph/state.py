@@ -26,12 +26,14 @@ EVALUATION = (
     "numden",  # number density of all species
     "divv",  # div v (gas), for the switch
     "curlv",  # |curl v| (gas), for the switch
-    "dvdx",  # (n, 9) gas velocity gradient d v_a / d x_b, row-major (reconstructed beta term only)
     "omega_h",  # grad-h factor 1 + h / (3 rho) d rho / dh
     "cs",  # sound speed
     "pres",  # gas pressure (0 for dust)
     "theta",  # void fraction (gas: 1 - rho_dust / rho_int; dust: 1)
     "h_factor",  # search widening of the particle's next evaluation
+    "dvdx",  # (n, 9) velocity gradient of the particle's own species, d v_a / d x_b at [3 a + b]
+    "drag_recon",  # (n, 3) drag forcing of the velocity reconstruction (held over the kicks)
+    "drag_uncovered",  # fraction of the particle's drag pairs the reconstruction's limiter leaves uncorrected
     "h_guess",  # h at the last full evaluation (restart data)
     "vel_pred",  # (n, 3) the predicted velocities of the last full evaluation (restart data)
 )
@@ -39,6 +41,9 @@ BLOCK = ("bins", "tick0", "tick1")  # int64 block-step bin and the ticks of the 
 CARRIED = ("delta", "w")  # (n, 3) offset from the carrier and terminal drift of a carried grain (attach)
 ROW_FIELDS = ("carrier_row",)  # int64 row of the grain's carrier, -1: free (attach); remapped by take
 FIELDS = EVALUATION + BLOCK + CARRIED + ROW_FIELDS
+if len(set(FIELDS)) != len(FIELDS):  # a field listed twice would be re-sorted twice by take
+    _twice = sorted({f for f in FIELDS if FIELDS.count(f) > 1})
+    raise ImportError(f"dustsph.state.FIELDS lists a field twice: {_twice}")
 
 
 class State:

@@ -62,14 +62,14 @@ def _switch_reference(p, cs):
 
 
 def _gradient_reference(p):
-    """The linearly exact velocity gradient G = D C^-1 of :func:`dustsph.forces.velocity_gradients`, O(N^2)
+    """The linearly exact velocity gradient G = D C^-1 of :func:`dustsph.density.compute_densities`, O(N^2)
     (all particles gas), as (n, 3, 3)."""
     d = p.pos[:, None, :] - p.pos[None, :, :]  # r_i - r_j
     r = np.linalg.norm(d, axis=2)
     hi = p.h[:, None]
     inside = (r < 2 * hi) & ~np.eye(p.n, dtype=bool)
     F = np.where(inside, np.vectorize(kernel_f)(r, np.broadcast_to(hi, r.shape)), 0.0)
-    g = ((p.mass / p.rho)[None, :] * F)[:, :, None] * d  # V_j grad_i W_ij(h_i)
+    g = (p.mass[None, :] * F)[:, :, None] * d  # m_j grad_i W_ij(h_i)
     D = np.einsum("ija,ijb->iab", p.vel[None, :, :] - p.vel[:, None, :], g)
     C = np.einsum("ija,ijb->iab", -d, g)
     return D @ np.linalg.inv(C)
