@@ -13,7 +13,7 @@ import shutil
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_copy", "atomic_path", "atomic_write_text"]
+__all__ = ["atomic_copy", "atomic_path", "atomic_write_bytes", "atomic_write_text"]
 
 
 def _fsync_path(path: Path, directory: bool = False) -> None:
@@ -50,6 +50,13 @@ def atomic_write_text(path, text: str) -> Path:
     """Write ``text`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
     return Path(path)
 
 

@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 
 from . import __version__, units
-from .atomic import atomic_path
+from .atomic import atomic_write_bytes
 from .particles import DUST, GAS, Particles
 
 SCHEMA = "dustsph-snapshot"
@@ -76,46 +76,52 @@ class Snapshot:
 
 
 def write_snapshot(path, snap: Snapshot) -> Path:
-    """Write ``snap`` to ``path`` atomically (temporary file + fsync + rename)."""
+    """Write ``snap`` to ``path`` atomically (temporary file + fsync + rename).
+
+    The HDF5 file is built in memory and written with plain file I/O: the HDF5 library, meeting a full
+    disk while flushing, can crash the process (a segfault in h5py's clean-up) instead of raising, and
+    plain writes give one clear OSError (ENOSPC) that the driver turns into exit 74."""
     path = Path(path)
     p = snap.particles
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            a = f.attrs
-            a["schema"] = SCHEMA
-            a["schema_version"] = SCHEMA_VERSION
-            a["time"] = float(snap.time)
-            a["step"] = int(snap.step)
-            a["umass_g"] = units.UMASS_G
-            a["udist_cm"] = units.UDIST_CM
-            a["utime_s"] = units.UTIME_S
-            a["dustsph_version"] = __version__
-            a["config"] = json.dumps(snap.config, sort_keys=True, default=_json_default)
-            a["accreted_mass"] = snap.accreted_mass
-            a["escaped_mass"] = snap.escaped_mass
-            a["accreted_count"] = snap.accreted_count
-            a["escaped_count"] = snap.escaped_count
-            a["initial_mass"] = snap.initial_mass
-            if snap.t_inject is not None:
-                a["t_inject"] = float(snap.t_inject)
-            for code, name in ((GAS, "gas"), (DUST, "dust")):
-                sel = p.species == code
-                if code == DUST and not np.any(sel) and snap.grain_size_cm is None:
-                    continue
-                g = f.create_group(name)
-                g.create_dataset("position", data=p.pos[sel])
-                g.create_dataset("velocity", data=p.vel[sel])
-                g.create_dataset("mass", data=p.mass[sel])
-                g.create_dataset("smoothing_length", data=p.h[sel])
-                g.create_dataset("density", data=p.rho[sel])
-                g.create_dataset("id", data=p.ids[sel])
-                if code == DUST:
-                    g.attrs["grain_size_cm"] = float(snap.grain_size_cm)
-                    g.attrs["grain_density_gcc"] = float(snap.grain_density_gcc)
-            if snap.extra:
-                r = f.create_group("restart")
-                for k, v in snap.extra.items():
-                    r.create_dataset(k, data=np.asarray(v))
+    with h5py.File(f"{path.name}.image", "w", driver="core", backing_store=False) as f:
+        a = f.attrs
+        a["schema"] = SCHEMA
+        a["schema_version"] = SCHEMA_VERSION
+        a["time"] = float(snap.time)
+        a["step"] = int(snap.step)
+        a["umass_g"] = units.UMASS_G
+        a["udist_cm"] = units.UDIST_CM
+        a["utime_s"] = units.UTIME_S
+        a["dustsph_version"] = __version__
+        a["config"] = json.dumps(snap.config, sort_keys=True, default=_json_default)
+        a["accreted_mass"] = snap.accreted_mass
+        a["escaped_mass"] = snap.escaped_mass
+        a["accreted_count"] = snap.accreted_count
+        a["escaped_count"] = snap.escaped_count
+        a["initial_mass"] = snap.initial_mass
+        if snap.t_inject is not None:
+            a["t_inject"] = float(snap.t_inject)
+        for code, name in ((GAS, "gas"), (DUST, "dust")):
+            sel = p.species == code
+            if code == DUST and not np.any(sel) and snap.grain_size_cm is None:
+                continue
+            g = f.create_group(name)
+            g.create_dataset("position", data=p.pos[sel])
+            g.create_dataset("velocity", data=p.vel[sel])
+            g.create_dataset("mass", data=p.mass[sel])
+            g.create_dataset("smoothing_length", data=p.h[sel])
+            g.create_dataset("density", data=p.rho[sel])
+            g.create_dataset("id", data=p.ids[sel])
+            if code == DUST:
+                g.attrs["grain_size_cm"] = float(snap.grain_size_cm)
+                g.attrs["grain_density_gcc"] = float(snap.grain_density_gcc)
+        if snap.extra:
+            r = f.create_group("restart")
+            for k, v in snap.extra.items():
+                r.create_dataset(k, data=np.asarray(v))
+        f.flush()
+        image = f.id.get_file_image()
+    atomic_write_bytes(path, image)
     return path
 
 
