@@ -1,12 +1,12 @@
 """DUSTYWAVE (Laibe & Price 2011): gas and dust velocity after one wave period against the exact solution
 (tests/exact.py, the 4x4 linear system whose eigenvalues are the roots of the dispersion cubic).
 
-3D periodic slab, dust-to-gas 1, c_s = 1, amplitude 1e-4, 8 x 8 particles across, M6 kernel, hfact 1.3,
-implicit drag with backreaction, the velocity reconstruction of the pair drag (drag_reconstruction = mc)
-unless a test says otherwise. Tolerances (issue 21), L1 error / amplitude at 64 per wavelength: K = 100
-within 2 %, K = 1000 within 5 % (without the reconstruction the overdamped pair drag gives 14 % at K = 100),
-K = 0.01, 1 and 10 within 0.1 %, 0.3 %, 2 % (0.05 %, 0.18 %, 1.2-1.5 % without it); the numbers measured
-are in benchmarks/README.md and the tests print theirs.
+3D periodic slab, dust-to-gas 1, c_s = 1, amplitude 1e-4, 8 x 8 particles across, M6 kernel, hfact 1.03 (h per
+species), implicit drag with backreaction, the velocity reconstruction of the pair drag (drag_reconstruction =
+mc) unless a test says otherwise. Tolerances (issue 21), L1 error / amplitude at 64 per wavelength: K = 100
+within 2 %, K = 1000 within 5 % (without the reconstruction the overdamped pair drag gives 14 % at K = 100), K
+= 0.01, 1 and 10 within 0.1 %, 0.3 %, 2 % (0.05 %, 0.18 %, 1.2-1.5 % without it); the numbers measured are in
+benchmarks/README.md and the tests print theirs.
 """
 
 import numpy as np
@@ -67,12 +67,20 @@ def test_dustywave_overdamped_without_reconstruction():
     assert eg > 0.05 and ed > 0.05, (eg, ed)
 
 
-def test_reconstructed_implicit_drag_stable_and_first_order():
+def test_reconstructed_implicit_drag_stable():
     """dt = 20 t_s (each half kick 10 t_s, one drag substep; the hydro Courant limit still holds), K = 1000,
     16 per wavelength: the reconstruction's forcing, held over the kick, keeps the implicit drag stable (no
-    velocity grows beyond the wave's amplitude) and first order in dt: against a run with dt / 8, halving dt
-    halves the difference."""
+    velocity grows beyond the wave's amplitude)."""
     ts = 0.5 / 1000.0  # rho_g rho_d / (K (rho_g + rho_d))
+    sim = _run(1000.0, 16, 0.25, (f"dt_fixed={20.0 * ts}", "drag_substeps=1"))
+    assert np.all(np.isfinite(sim.p.vel)) and np.abs(sim.p.vel).max() < 2 * A
+
+
+@pytest.mark.slow
+def test_reconstructed_implicit_drag_first_order():
+    """The run of test_reconstructed_implicit_drag_stable at dt = 20, 10, 5 and 2.5 t_s: stable at every dt
+    and first order in dt: against the run with dt / 8, halving dt halves the difference (60 s)."""
+    ts = 0.5 / 1000.0
     t_end = 0.25
     runs = {}
     for f in (20.0, 10.0, 5.0, 2.5):

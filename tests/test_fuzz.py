@@ -163,9 +163,9 @@ def files(tmp_path_factory):
     f = {"DIR": d / "adir", "MISSING": d / "missing.h5", "OUT": d / "out.h5", "FRESH": d / "fresh"}
     f["DIR"].mkdir()
     f["IC"] = d / "ic.h5"
-    write_snapshot(f["IC"], setups.make("dustybox", ["n_x=4", "dust_offset=0.5"]))
+    write_snapshot(f["IC"], setups.make("dustybox", ["n_x=6", "dust_offset=0.5"]))
     f["OTHERIC"] = d / "other_ic.h5"
-    write_snapshot(f["OTHERIC"], setups.make("dustybox", ["n_x=4", "vd0=0.5"]))
+    write_snapshot(f["OTHERIC"], setups.make("dustybox", ["n_x=6", "vd0=0.5"]))
     f["GAS"] = d / "gas.h5"
     write_snapshot(f["GAS"], setups.make("box", ["n_x=6"]))
     f["JUNK"] = d / "junk.h5"

@@ -25,7 +25,7 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
     """A trim comes right before a tree build: at the first build and then at the first build after
     TRIM_UPDATES x N particle updates since the last trim, never more often."""
     monkeypatch.setattr(memory, "TRIM_UPDATES", trim_updates)
-    builds = []  # (particle updates so far, trimmed just before)
+    builds = []  # (particle updates so far, trimmed just before, particles then)
     state = {"trimmed": False, "sim": None}
     tree_class = simulation.Tree
 
@@ -35,7 +35,8 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
         return 1
 
     def tree(*args, **kwargs):
-        builds.append((0 if state["sim"] is None else state["sim"].updates, state["trimmed"]))  # 0: set-up
+        sim = state["sim"]
+        builds.append((0 if sim is None else sim.updates, state["trimmed"], 0 if sim is None else sim.p.n))
         state["trimmed"] = False
         return tree_class(*args, **kwargs)
 
@@ -46,15 +47,14 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
     state["sim"] = sim
     for _ in range(4 if stepping == "block" else 6):
         sim.advance(min(sim.timestep(), 0.5))
-    n = sim.p.n
-    every = trim_updates * n
     assert builds and builds[0][1], "no trim before the first build"
     last = builds[0][0]
-    for updates, trimmed in builds[1:]:
+    for updates, trimmed, n in builds[1:]:  # N of the moment: accretion removes particles
+        every = trim_updates * n
         assert trimmed == (updates - last >= every), (updates, last, every)
         if trimmed:
             last = updates
-    assert sum(t for _, t in builds) >= 3, builds
+    assert sum(t for _, t, _ in builds) >= 3, builds
 
 
 def test_release_without_malloc_trim_is_a_no_op(monkeypatch):

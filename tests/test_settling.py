@@ -185,10 +185,11 @@ def test_100um_terminal_velocity(column8):
 
 def test_100um_tracers_follow_exact_solution(column8):
     """Tracer dust (one per 4 gas particles): without the dust-stirred gas of the BF05 configuration, the drag
-    and gravity give each bin the exact velocity at all times, also after its transient."""
+    and gravity give each bin the exact velocity at all times, also after its transient. BF05's h (from gas
+    and dust together): the tracers' own h (1.6 gas spacings) would reach half of this 8-wide column."""
     gas, cfg = column8
     om, H = cfg["omega"], cfg["H"]
-    sim = Simulation(_with_dust(gas, "100um", every=4))
+    sim = Simulation(_with_dust(gas, "100um", every=4), {"h_from": "all"})
     assert sim.p.count(DUST) == sim.p.count(GAS) // 4
     g = Grains(sim, cfg)
     for t in (0.5, 1.0, 1.5):

@@ -1,7 +1,7 @@
 """Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas
-written out in numpy: Courant h / (c + 0.6 (zeta c + beta mu)), force sqrt(h / |a|), explicit drag 3 f / (fac
-trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max; and a limit that
-is NaN (or not positive) stops the run naming the particle."""
+written out in numpy: Courant h / (c + 0.6 ((zeta + av_noise) c + beta mu)), force sqrt(h / |a|), explicit
+drag 3 f / (fac trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max;
+and a limit that is NaN (or not positive) stops the run naming the particle."""
 
 import numpy as np
 import pytest
@@ -15,7 +15,7 @@ from dustsph.simulation import Simulation, SimulationError
 def _reference(sim):
     ph, p = sim.phys, sim.p
     cs = sim.state.cs
-    dt = ph.courant * (p.h / (cs + 0.6 * (ph.zeta * cs + ph.av_beta * sim.state.vsig)))
+    dt = ph.courant * (p.h / (cs + 0.6 * ((ph.zeta + ph.av_noise) * cs + ph.av_beta * sim.state.vsig)))
     amag = np.linalg.norm(sim.state.acc, axis=1)
     with np.errstate(divide="ignore"):
         dt = np.minimum(dt, ph.force_factor * np.sqrt(p.h / amag))

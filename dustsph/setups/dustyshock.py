@@ -21,7 +21,7 @@ from .sod import tube
 @dataclass(frozen=True)
 class Params(Table):
     n_x: int = param(100, "particles of each fluid along x in the left half", ge=4)
-    n_yz: int = param(8, "particles across the tube (left state)", ge=4)
+    n_yz: int = param(10, "particles across the tube (left state; the right state's h needs 10)", ge=4)
     L: float = param(1.0, "half-length of the tube", unit="code length", gt=0)
     rho_L: float = param(1.0, "left gas density", unit="code density", gt=0)
     rho_R: float = param(0.125, "right gas density", unit="code density", gt=0)
