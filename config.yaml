@@ -13,7 +13,8 @@ disc:
   R_out_au: 300.0        # au
   p: 1.5                 # Sigma ~ R^-p
   q: 0.375               # c_s ~ R^-q
-  H_over_R: 0.05         # at R0_au
+  H_over_R: 0.1          # at R0_au (not in BF05; 0.1 makes their low resolution unresolved only inside
+                         # 20-40 au, as they say: PHYSICS.md section 1); 0.05 is the thinner alternative
   R0_au: 100.0           # au
   r_acc_au: 8.0          # au, accretion radius (BF05: 0.4 for R_in = 0.5)
   zeta: 0.1              # artificial viscosity (BF05's Murray term, all pairs)

@@ -21,7 +21,7 @@ def _problem(kind: str, n: int):
     if kind == "box":
         nx = max(4, int(round(n ** (1 / 3))))
         return setups.make("box", [f"n_x={nx}", "jitter=0.3"])
-    return setups.make("disc", [f"N_gas={n}", "R_in_au=0.5"])
+    return setups.make("disc", [f"N_gas={n}", "R_in_au=0.5", "H_over_R=0.05"])
 
 
 def _time_steps(snap, steps: int) -> dict:

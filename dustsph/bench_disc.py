@@ -49,7 +49,7 @@ def _ic(n_gas: int, r_in: float, seed: int = 42):
     from . import setups
     from .dust import add_dust
 
-    gas = setups.make("disc", [f"N_gas={n_gas}", f"R_in_au={r_in}", f"seed={seed}"])
+    gas = setups.make("disc", [f"N_gas={n_gas}", f"R_in_au={r_in}", "H_over_R=0.05", f"seed={seed}"])
     return add_dust(gas, "1mm", dust_fraction=0.01, grain_density_gcc=1.0)
 
 

@@ -79,7 +79,7 @@ def test_weakly_coupled_grains_are_never_carried(column):
 
 
 def _disc(attach):
-    gas = setups.make("disc", ["N_gas=5000", "R_in_au=5", "r_acc_au=4.5", "seed=7"])
+    gas = setups.make("disc", ["N_gas=5000", "R_in_au=5", "r_acc_au=4.5", "H_over_R=0.05", "seed=7"])
     sim = Simulation(add_dust(gas, "1um", dust_fraction=0.01), {"drag_attach": attach})
     t_end = sim.time + 30.0 / units.UTIME_YR
     while sim.time < t_end * (1 - 1e-12):

@@ -77,7 +77,7 @@ def test_thread_count_independence(mixture_ic, tmp_path):
 
 def test_disc_thread_count_independence(tmp_path):
     ic = tmp_path / "disc.h5"
-    dustsph("setup", "disc", "--set", "N_gas=800", "--set", "R_in_au=20", "-o", ic)
+    dustsph("setup", "disc", "--set", "N_gas=800", "--set", "R_in_au=20", "--set", "H_over_R=0.05", "-o", ic)
     relaxed = tmp_path / "relaxed.h5"
     dustsph("relax", ic, "--duration", "0.05orbits", "--dt-out", "0.05orbits", "-o", relaxed, "--quiet")
     # the run log reports h/H, alpha_SS and the gas velocity dispersion per radius at the start and the end

@@ -1,12 +1,12 @@
 """DUSTYWAVE (Laibe & Price 2011): gas and dust velocity after one wave period against the exact solution
 (tests/exact.py, the 4x4 linear system whose eigenvalues are the roots of the dispersion cubic).
 
-3D periodic slab, dust-to-gas 1, c_s = 1, amplitude 1e-4, 8 x 8 particles across, M6 kernel, hfact 1.03 (h per
-species), implicit drag with backreaction, the velocity reconstruction of the pair drag (drag_reconstruction =
-mc) unless a test says otherwise. Tolerances (issue 21), L1 error / amplitude at 64 per wavelength: K = 100
-within 2 %, K = 1000 within 5 % (without the reconstruction the overdamped pair drag gives 14 % at K = 100), K
-= 0.01, 1 and 10 within 0.1 %, 0.3 %, 2 % (0.05 %, 0.18 %, 1.2-1.5 % without it); the numbers measured are in
-benchmarks/README.md and the tests print theirs.
+3D periodic slab, dust-to-gas 1, c_s = 1, amplitude 1e-4, 8 x 8 particles across, M6 kernel, hfact 1.3 (h from
+both fluids, h_from = all), implicit drag with backreaction, the velocity reconstruction of the pair drag
+(drag_reconstruction = mc) unless a test says otherwise. Tolerances (issue 21), L1 error / amplitude at 64 per
+wavelength: K = 100 within 2 %, K = 1000 within 5 % (without the reconstruction the overdamped pair drag gives
+14 % at K = 100), K = 0.01, 1 and 10 within 0.1 %, 0.3 %, 2 % (0.05 %, 0.18 %, 1.2-1.5 % without it); the
+numbers measured are in benchmarks/README.md and the tests print theirs.
 """
 
 import numpy as np
@@ -57,6 +57,16 @@ def test_dustywave_strong_drag_reconstructed_32_per_wavelength():
 def test_dustywave_64_per_wavelength(K, tol):
     eg, ed = _l1(K, 64)
     assert eg < tol and ed < tol, (eg, ed)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="h per species: the K = 0.01 gas error is 0.46 % at 64/lambda")
+def test_dustywave_weak_drag_h_per_species():
+    """The nearly free sound wave (K = 0.01) with h per species at the same h (hfact 1.03): ten times the
+    error of h from both fluids (measured 0.46 % against 0.048 % at 64/lambda; 1.45 % against 0.57 % at
+    32; issue 26)."""
+    eg, ed = _l1(0.01, 64, extra=("h_from=species", "hfact=1.03"))
+    assert eg < 0.001 and ed < 0.001, (eg, ed)
 
 
 @pytest.mark.slow

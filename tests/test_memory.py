@@ -42,7 +42,7 @@ def test_heap_trimmed_before_tree_builds(monkeypatch, stepping, trim_updates):
 
     monkeypatch.setattr(memory, "_MALLOC_TRIM", trim)
     monkeypatch.setattr(simulation, "Tree", tree)
-    gas = setups.make("disc", ["N_gas=400", "R_in_au=5", "seed=3"])
+    gas = setups.make("disc", ["N_gas=400", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(add_dust(gas, "1mm", dust_fraction=0.01), {"time_stepping": stepping})
     state["sim"] = sim
     for _ in range(4 if stepping == "block" else 6):

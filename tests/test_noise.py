@@ -51,7 +51,9 @@ def test_viscous_alpha_of_the_set_up_disc():
         ("noise", []),
         ("beta", ["av_noise=0", "av_beta=2", "av_switch=none"]),
     ):
-        sim = Simulation(setups.make("disc", ["N_gas=6000", "R_in_au=5", "r_acc_au=4", "seed=3", *sets]))
+        sim = Simulation(
+            setups.make("disc", ["N_gas=6000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.05", "seed=3", *sets])
+        )
         alpha[key] = np.array(diagnostics.viscous_alpha(sim, ranges))
         if key == "zeta":
             p = sim.p
@@ -76,7 +78,9 @@ def test_quasi_random_placement():
     assert np.allclose([0.5 * (1 + erf(v / sqrt(2))) for v in x], u, atol=1e-7)
     scatter = {}
     for placement in ("random", "quasi-random"):
-        snap = setups.make("disc", ["N_gas=6400", "R_in_au=5", "r_acc_au=4", f"placement={placement}"])
+        snap = setups.make(
+            "disc", ["N_gas=6400", "R_in_au=5", "r_acc_au=4", "H_over_R=0.05", f"placement={placement}"]
+        )
         R = np.hypot(snap.particles.pos[:, 0], snap.particles.pos[:, 1])
         a = 2.0 - 1.5
         r_in, r_out = units.au_to_code(5.0), units.au_to_code(300.0)

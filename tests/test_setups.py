@@ -31,10 +31,12 @@ def default_ics(tmp_path_factory):
 
 @pytest.mark.parametrize("problem", setups.PROBLEMS)
 def test_defaults_run(problem, default_ics, tmp_path):
-    """Four of the smallest particle steps from the defaults, through `dustsph run`: exit 0, finite."""
+    """Two of the smallest particle steps from the defaults, through `dustsph run`: exit 0, finite
+    (DUSTYSHOCK's 22 500 particles at K = 1000 take ~13 s a step, most of it in the drag's conjugate
+    gradients)."""
     ic = default_ics(problem)
     sim = Simulation(read_snapshot(ic, restart=True))
-    duration = 4 * float(sim.particle_timesteps().min())
+    duration = 2 * float(sim.particle_timesteps().min())
     rundir = tmp_path / "r"
     args = ["run", str(ic), "--duration", repr(duration), "--dt-out", repr(duration), "-o", str(rundir)]
     assert cli.main([*args, "--quiet"]) == 0

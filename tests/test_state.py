@@ -20,7 +20,7 @@ def test_unlisted_array_cannot_be_set():
 def test_every_array_of_a_run_is_a_state_field():
     """After a block-step cycle of a disc with carried grains every field that a run uses is set, and the
     simulation holds no per-particle array outside the state (re-sorts and compactions reach them all)."""
-    gas = setups.make("disc", ["N_gas=400", "R_in_au=5", "seed=3"])
+    gas = setups.make("disc", ["N_gas=400", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(add_dust(gas, "1um"), {"time_stepping": "block"})
     sim.advance(min(sim.timestep(), 0.3))
     n = sim.state.n

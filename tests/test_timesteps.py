@@ -40,7 +40,7 @@ def _reference(sim):
     ],
 )
 def test_step_limits_match_the_formulas(physics):
-    gas = setups.make("disc", ["N_gas=600", "R_in_au=5", "seed=3"])
+    gas = setups.make("disc", ["N_gas=600", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(add_dust(gas, "1mm", dust_fraction=0.01), {"time_stepping": "block", **physics})
     if not physics:  # a state after a block cycle (the explicit-drag cases: the evaluated set-up)
         sim.advance(min(sim.timestep(), 0.5))
@@ -55,7 +55,7 @@ def test_step_limits_match_the_formulas(physics):
 
 
 def test_nan_step_limit_names_the_particle():
-    gas = setups.make("disc", ["N_gas=500", "R_in_au=5", "seed=3"])
+    gas = setups.make("disc", ["N_gas=500", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(gas, {"time_stepping": "block"})
     sim.advance(min(sim.timestep(), 0.5))
     sim.state.vsig[7] = np.nan  # a NaN signal speed, say; the finite checks do not look at it
@@ -90,7 +90,7 @@ def test_bins_grow_by_one_align_and_refuse_tiny_steps():
     the run naming it."""
     from dustsph.integrate import MAX_BIN
 
-    gas = setups.make("disc", ["N_gas=300", "R_in_au=5", "seed=3"])
+    gas = setups.make("disc", ["N_gas=300", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(gas, {"time_stepping": "block"})
     DT, top = 8.0, 1 << MAX_BIN
     dt = np.array([8.0, 4.0, 3.9, 1.0, 0.1, np.inf, 8.0, 0.5])

@@ -45,7 +45,11 @@ class Params(Table):
     p: float = param(1.5, "surface density index, Sigma ~ R^-p (BF05: 3/2)", ge=0, lt=2)
     q: float = param(0.375, "sound speed index, c_s ~ R^-q, T ~ R^-2q (BF05: 3/8)", ge=0, le=2)
     H_over_R: float = param(
-        0.05, "aspect ratio H/R at R0_au (not in our copy of BF05; PHYSICS.md section 1)", gt=0, le=1
+        0.1,
+        "aspect ratio H/R at R0_au (not in our copy of BF05: 0.1 makes their ~25 000-particle disc "
+        "unresolved only inside 20-40 au, as they say; 0.05 is the thinner alternative; PHYSICS.md sec. 1)",
+        gt=0,
+        le=1,
     )
     R0_au: float = param(100.0, "reference radius of the power laws (BF05: 100)", unit="au", gt=0)
     r_acc_au: float = param(

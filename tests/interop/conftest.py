@@ -15,7 +15,7 @@ from dustsph.particles import DUST
 
 
 def _disc(grain=None):
-    snap = setups.make("disc", ["N_gas=2000", "R_in_au=10"])
+    snap = setups.make("disc", ["N_gas=2000", "R_in_au=10", "H_over_R=0.05"])
     return add_dust(snap, grain) if grain else snap
 
 
@@ -67,7 +67,7 @@ def tiny_study(tmp_path_factory):
     from dustsph.units import parse_time
 
     res = tmp_path_factory.mktemp("tiny") / "results"
-    gas = setups.make("disc", ["N_gas=300", "R_in_au=20", "r_acc_au=15"])
+    gas = setups.make("disc", ["N_gas=300", "R_in_au=20", "r_acc_au=15", "H_over_R=0.05"])
     ic = write_snapshot(res / "dust" / "1mm" / "ic.h5", add_dust(gas, "1mm"))
     rundir = res / "runs" / "dust" / "1mm"
     run(ic, rundir, duration=parse_time("100yr"), dt_out=parse_time("50yr"), echo=False)

@@ -3,6 +3,7 @@ disc:
   N_gas: 300
   R_in_au: 20.0
   r_acc_au: 15.0
+  H_over_R: 0.05         # the thin disc: half the steps of the default 0.1 (test time)
 relax:
   duration: 200yr
   dt_out: 100yr

@@ -7,6 +7,7 @@
 results: results/paper-highres
 
 disc:
+  H_over_R: 0.1         # at 100 au (BF05 give no temperature; PHYSICS.md section 1)
   N_gas: 160000
   R_in_au: 0.5
   r_acc_au: 0.4

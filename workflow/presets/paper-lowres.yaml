@@ -10,6 +10,7 @@
 results: results/paper-lowres
 
 disc:
+  H_over_R: 0.1         # at 100 au (BF05 give no temperature; PHYSICS.md section 1)
   N_gas: 25000
   R_in_au: 0.5
   r_acc_au: 0.4
