@@ -295,7 +295,7 @@ def test_slurm_sigterm_and_retry_resume(slurm_cluster, workdir):
     runlog = (rundir / "run.log").read_text()
     assert "SIGTERM: stopped at t=" in runlog and "restart in checkpoint.h5" in runlog, runlog[-3000:]
     assert "resuming from checkpoint.h5" in runlog
-    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.01")
+    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.02")
     a = _state(workdir / TARGET)
     assert a.keys() == ref.keys()
     for k in a:
