@@ -32,20 +32,8 @@ CAP = ["--set", "dt_max=0.01"]  # ~380 cycles of at most 0.01 code units
 def disc_ic(tmp_path_factory):
     d = tmp_path_factory.mktemp("disc")
     gas = d / "disc.h5"
-    dustsph(
-        "setup",
-        "disc",
-        "--set",
-        "N_gas=400",
-        "--set",
-        "R_in_au=20",
-        "--set",
-        "r_acc_au=15",
-        "--set",
-        "H_over_R=0.05",
-        "-o",
-        gas,
-    )
+    sets = [a for kv in ("N_gas=400", "R_in_au=20", "r_acc_au=15", "H_over_R=0.05") for a in ("--set", kv)]
+    dustsph("setup", "disc", *sets, "-o", gas)
     dustsph("add-dust", gas, "--grain-size", "1um", "-o", d / "disc_1um.h5")
     return d / "disc_1um.h5"
 

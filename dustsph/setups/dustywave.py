@@ -37,8 +37,7 @@ class Params(Table):
 # fluid): on the displaced lattice the M4 pressure force is off by 3-30 % depending on h/dx, M6 by < 1 %
 # (tests/test_kernel.py); gas L1 error after one period at 64/lambda, K = 1: M4 hfact 1.2: 42 %, M6: 0.2 %.
 # With h per species (the disc's default) at the same h (hfact 1.03) the nearly free sound wave of K = 0.01
-# is ten times worse: gas 1.45 % at 32/lambda (0.57 % with h_from = all), 0.46 % at 64 (0.048 %); gradh
-# does not help (2.5 % at 32). tests/test_dustywave.py keeps it as an xfail (benchmarks/README.md).
+# is ten times worse (benchmarks/README.md; a slow xfail in tests/test_dustywave.py).
 PHYSICS = {
     "eos": "isothermal",
     "drag_mode": "constant-K",
@@ -73,7 +72,7 @@ def build(p, physics):
     md = p["dust_to_gas"] * mg
     physics.update(cs0=p["cs"], box=[lam, W, W], drag_K=p["K"])
     # h guess for the combined number density 2/dx^3 (the h-n solve refines it)
-    parts = two_fluid(pos[:N], pos[N:], vel, mg, md, physics["hfact"] * dx / 2 ** (1 / 3))  # h guess
+    parts = two_fluid(pos[:N], pos[N:], vel, mg, md, physics["hfact"] * dx / 2 ** (1 / 3))
     return Snapshot(
         parts,
         config={"setup": {"problem": "dustywave", **p}, "physics": physics},
