@@ -62,9 +62,8 @@ def test_dustywave_64_per_wavelength(K, tol):
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="h per species: the K = 0.01 gas error is 0.46 % at 64/lambda")
 def test_dustywave_weak_drag_h_per_species():
-    """The nearly free sound wave (K = 0.01) with h per species at the same h (hfact 1.03): ten times the
-    error of h from both fluids (measured 0.46 % against 0.048 % at 64/lambda; 1.45 % against 0.57 % at
-    32; issue 26)."""
+    """The nearly free sound wave (K = 0.01) with h per species at the same h (hfact 1.03): about ten times
+    the error of h from both fluids (issue 26; the numbers in benchmarks/README.md)."""
     eg, ed = _l1(0.01, 64, extra=("h_from=species", "hfact=1.03"))
     assert eg < 0.001 and ed < 0.001, (eg, ed)
 

@@ -293,10 +293,9 @@ def test_100um_heights_follow_exact_trajectories_over_six_orbital_times(recon):
     (the pair drag's overdamped regime, Laibe & Price 2012): with the velocity reconstruction every grain's
     height follows its exact trajectory in the column's gas, the median of z / z_exact within 10 % at
     Omega t = 1 ... 6 after injection (issue 21; grains injected above 0.3 H). Without it (recon = none) the
-    heights are only printed: measured the same to three decimals (1.006-1.031 of the exact height; none of
-    the grains carried): the terminal settling velocity is a force balance, t_s times the gravity, which the
-    pair drag gets right overdamped or not; the overdamping shows in the decay of relative velocities
-    (DUSTYWAVE)."""
+    heights are only printed; they come out the same (benchmarks/README.md): the terminal settling velocity
+    is a force balance, t_s times the gravity, which the pair drag gets right overdamped or not; the
+    overdamping shows in the decay of relative velocities (DUSTYWAVE)."""
     gas, cfg = _relaxed_column(n_xy=16)
     om, H = cfg["omega"], cfg["H"]
     sim = Simulation(_with_dust(gas, "100um"), {"drag_reconstruction": recon})

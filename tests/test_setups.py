@@ -31,9 +31,8 @@ def default_ics(tmp_path_factory):
 
 @pytest.mark.parametrize("problem", setups.PROBLEMS)
 def test_defaults_run(problem, default_ics, tmp_path):
-    """Two of the smallest particle steps from the defaults, through `dustsph run`: exit 0, finite
-    (DUSTYSHOCK's 22 500 particles at K = 1000 take ~13 s a step, most of it in the drag's conjugate
-    gradients)."""
+    """Two of the smallest particle steps from the defaults, through `dustsph run`: exit 0, finite (two, not
+    more: DUSTYSHOCK's steps are costly, benchmarks/README.md)."""
     ic = default_ics(problem)
     sim = Simulation(read_snapshot(ic, restart=True))
     duration = 2 * float(sim.particle_timesteps().min())
