@@ -277,7 +277,7 @@ class BlockScheduler:
             tk0 = _time.perf_counter()
             p = s.p
             dt_act = particle_timesteps(sim, active)  # the kicks below change none of its inputs
-            sim.update_attachment(active, dt_act)
+            sim.update_attachment(active)
             # predicted velocities at T: unchanged for the inactive particles since vpred (a full evaluation
             # re-sorts the particles: predict again), the new accelerations for the active ones
             vT = self.predicted(T, dtick) if T == top else vpred

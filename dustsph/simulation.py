@@ -114,13 +114,13 @@ class Simulation:
         rows = self.all_rows() if targets is None else np.asarray(targets, dtype=np.int64)
         checks.check_finite(self.state.p, self.state.acc, rows, where, self.time, self.nstep, state_only)
 
-    def update_attachment(self, targets: np.ndarray, dt_limit: np.ndarray | None = None) -> None:
-        """The carried grains after an evaluation of ``targets`` (their step limits ``dt_limit`` where the
-        caller has them): :meth:`dustsph.attach.Carriers.update`."""
+    def update_attachment(self, targets: np.ndarray) -> None:
+        """The carried grains after an evaluation of ``targets``: :meth:`dustsph.attach.Carriers.update`,
+        with the gas's Courant limit at each grain (the step of its gas partners) as the grain's step."""
         if not self.carriers.on:
             return
         targets = np.ascontiguousarray(targets, dtype=np.int64)
-        lim = self.particle_timesteps(targets) if dt_limit is None else dt_limit
+        lim = timestep.particle_timesteps(self, targets, gas_courant_at_dust=True)
         self.carriers.update(targets, lim, self.phys.drag_attach, self.offs, self.nbr)
         self.stats["attached"] = int(len(self.carriers.attached()))
 

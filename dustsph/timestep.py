@@ -1,6 +1,7 @@
 """Step limits (BF05 section 3.4; PHYSICS.md section 4), per particle, in one compiled pass:
 
-- Courant with viscosity: courant h / (c + 0.6 (zeta c + beta mu_max)) (BF05: courant = 0.4);
+- Courant with viscosity: courant h / (c + 0.6 (zeta c + beta mu_max)) (BF05: courant = 0.4) for gas; for
+  dust, which feels no viscosity, the same without the viscous terms, courant h / c;
 - force: force_factor sqrt(h / |a|);
 - explicit drag only: explicit_drag_factor t_s (t_s = 3 / trace of the pair coefficients; half of that
   with backreaction); the implicit drag sets no limit;
@@ -40,14 +41,22 @@ def _step_limits(
     dt_orbit,
     m_star,
     dt_max,
+    dust_courant,
     out,
 ):
     """Step limit of each of ``rows`` (module docstring): drag3 = 3 explicit_drag_factor (0: no drag
-    limit), drag_fac 2 with backreaction; dt_orbit > 0 and dt_max > 0 switch those limits on."""
+    limit), drag_fac 2 with backreaction; dt_orbit > 0 and dt_max > 0 switch those limits on; without
+    ``dust_courant`` a grain's Courant limit is the gas's at its place, viscous terms included (the
+    attachment criterion)."""
     for t in nb.prange(rows.shape[0]):
         i = rows[t]
         c = cs[i]
-        dt = courant * (h[i] / (c + 0.6 * (zeta * c + beta * vsig[i])))
+        if species[i] == GAS:
+            dt = courant * (h[i] / (c + 0.6 * (zeta * c + beta * vsig[i])))
+        elif not dust_courant:  # the gas's limit at the grain (without its own beta term)
+            dt = courant * (h[i] / (c + 0.6 * (zeta * c)))
+        else:  # dust: BF05's limit without the viscous term, which dust does not feel
+            dt = courant * (h[i] / c)
         a = np.sqrt(acc[i, 0] * acc[i, 0] + acc[i, 1] * acc[i, 1] + acc[i, 2] * acc[i, 2])
         if a > 0.0 or a != a:
             x = force_factor * np.sqrt(h[i] / a)
@@ -77,9 +86,11 @@ def _first_not_positive(a):
     return -1
 
 
-def particle_timesteps(sim, rows: np.ndarray) -> np.ndarray:
+def particle_timesteps(sim, rows: np.ndarray, gas_courant_at_dust: bool = False) -> np.ndarray:
     """Step limits of the particles ``rows`` of a :class:`~dustsph.simulation.Simulation` (module
-    docstring); stops the run where a limit is not a finite positive number."""
+    docstring); stops the run where a limit is not a finite positive number. With
+    ``gas_courant_at_dust`` a grain's Courant limit is the gas's at its place: the step its gas partners
+    take, which the attachment of strongly coupled grains compares t_s with."""
     ph = sim.phys
     s = sim.state
     p = s.p
@@ -106,6 +117,7 @@ def particle_timesteps(sim, rows: np.ndarray) -> np.ndarray:
         orbit,
         float(ph.M_star),
         float(ph.dt_max),
+        not gas_courant_at_dust,
         out,
     )
     b = _first_not_positive(out)  # NaN or not positive: no bin could hold it

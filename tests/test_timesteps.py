@@ -1,7 +1,8 @@
 """Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas
-written out in numpy: Courant h / (c + 0.6 ((zeta + av_noise) c + beta mu)), force sqrt(h / |a|), explicit
-drag 3 f / (fac trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners, dt_max;
-and a limit that is NaN (or not positive) stops the run naming the particle."""
+written out in numpy: Courant h / (c + 0.6 ((zeta + av_noise) c + beta mu)) for gas and h / c for dust
+(which feels no viscosity; the attachment criterion takes the gas's limit at the grain), force sqrt(h / |a|),
+explicit drag 3 f / (fac trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners,
+dt_max; and a limit that is NaN (or not positive) stops the run naming the particle."""
 
 import numpy as np
 import pytest
@@ -10,12 +11,15 @@ from dustsph import setups
 from dustsph.dust import add_dust
 from dustsph.particles import GAS
 from dustsph.simulation import Simulation, SimulationError
+from dustsph.timestep import particle_timesteps
 
 
-def _reference(sim):
+def _reference(sim, gas_courant_at_dust=False):
     ph, p = sim.phys, sim.p
     cs = sim.state.cs
-    dt = ph.courant * (p.h / (cs + 0.6 * ((ph.zeta + ph.av_noise) * cs + ph.av_beta * sim.state.vsig)))
+    gas = p.species == GAS
+    visc = 0.6 * ((ph.zeta + ph.av_noise) * cs + ph.av_beta * np.where(gas, sim.state.vsig, 0.0))
+    dt = ph.courant * (p.h / (cs + np.where(gas | gas_courant_at_dust, visc, 0.0)))
     amag = np.linalg.norm(sim.state.acc, axis=1)
     with np.errstate(divide="ignore"):
         dt = np.minimum(dt, ph.force_factor * np.sqrt(p.h / amag))
@@ -50,6 +54,11 @@ def test_step_limits_match_the_formulas(physics):
     np.testing.assert_allclose(got, ref, rtol=1e-14, atol=0)
     idx = np.arange(3, sim.p.n, 7)
     np.testing.assert_array_equal(sim.particle_timesteps(idx), got[idx])
+    dust = sim.p.species != GAS
+    if not physics:  # the two dust limits differ where the Courant limit binds
+        assert np.any(ref[dust] > 1.5 * _reference(sim, True)[dust])
+    lim = particle_timesteps(sim, np.arange(sim.p.n), gas_courant_at_dust=True)
+    np.testing.assert_allclose(lim, _reference(sim, True), rtol=1e-14, atol=0)
     if physics.get("dt_max"):
         assert got.max() <= physics["dt_max"]
 
