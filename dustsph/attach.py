@@ -33,11 +33,11 @@ from .particles import DUST, GAS
 REATTACH_DELTA_H = 1.0  # a new carrier once |delta| > this x h of the grain (the nearest gas lies within ~h)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def nearest_gas(targets, rows, offs, nbr, pos, box, species, out):
     """Row of the nearest gas neighbour of each target (rows[t]: its row in the CSR lists), -1 if none;
     ties go to the earlier list entry (the lists depend only on positions and h)."""
-    for t in nb.prange(targets.shape[0]):
+    for t in range(targets.shape[0]):
         i = targets[t]
         row = rows[t]
         best = -1
@@ -53,11 +53,11 @@ def nearest_gas(targets, rows, offs, nbr, pos, box, species, out):
         out[t] = best
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def place(grains, carriers, pos, vel, delta, w, box, dt, positions):
     """v_d = v_c + w for every attached grain (carriers[d]: the row of grain d's carrier); with ``positions``
     (after a drift by dt) first delta += w dt, then x_d = x_c + delta (wrapped into periodic axes)."""
-    for t in nb.prange(grains.shape[0]):
+    for t in range(grains.shape[0]):
         d = grains[t]
         c = carriers[d]
         for k in range(3):
@@ -99,7 +99,7 @@ def _drift(d, c, ts, acc, w):
         w[d, k] = ts * (acc[d, k] - acc[c, k])
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w, flag):
     """The attachment decisions for the dust among ``targets`` (dt_limit[t]: target t's step limit), with
     t_s = 3 / trace: a carried grain with t_s > 2 factor x its limit is dropped (carriers[d] = -1, flag 2);
@@ -108,7 +108,7 @@ def select(targets, species, trace, dt_limit, factor, carriers, delta, h, acc, w
     carrier gets its terminal drift w = t_s (a_d - a_c). Returns (dropped, to attach)."""
     ndrop = 0
     nnew = 0
-    for t in nb.prange(targets.shape[0]):
+    for t in range(targets.shape[0]):
         d = targets[t]
         if species[d] != DUST:
             flag[t] = 0

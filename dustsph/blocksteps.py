@@ -20,34 +20,65 @@ from .integrate import MAX_BIN, compact, damp, drift, kick_block
 from .timestep import particle_timesteps
 
 WAKE_PARTS = 4  # fixed parts of a large active set in wake_bins (any number gives the same result)
+# below this many active particles the bin limiter and the wake-up run serially: a parallel region wakes
+# the threads, which costs more than such a pass, and far more where other runs share the cores
+PARALLEL_MIN_TARGETS = 2000
+
+
+@nb.njit(cache=True, inline="always")
+def _raise_bin(t, targets, offs, nbr, prev, b, nxt):
+    """One Jacobi update of target t: b[t] = max(b[t], max_j prev[j] - 1) over its neighbours, also written to
+    nxt[targets[t]] (the bins the next sweep reads); whether it changed."""
+    m = b[t]
+    for k in range(offs[t], offs[t + 1]):
+        bj = prev[nbr[k]] - 1
+        if bj > m:
+            m = bj
+    nxt[targets[t]] = m
+    changed = m != b[t]
+    b[t] = m
+    return changed
 
 
 @nb.njit(cache=True, parallel=True)
 def limit_bins(targets, offs, nbr, bins, b, maxit=64):
     """Saitoh & Makino: the new bin b[t] of each target is raised to at least max_j bins[j] - 1 over its
     neighbours (other targets with their new bins), by Jacobi sweeps until none changes (at most maxit):
-    each sweep reads the bins of the one before and each target writes only its own, so the result does
-    not depend on the thread count."""
-    nb_ = bins.copy()
+    each sweep reads the bins of the one before (two buffers, swapped) and each target writes only its own,
+    so the result does not depend on the thread count. One parallel region per sweep, none below
+    PARALLEL_MIN_TARGETS targets (a region wakes the threads)."""
     b = b.copy()
-    out = np.empty_like(b)
+    prev = bins.copy()
+    for t in range(targets.shape[0]):
+        prev[targets[t]] = b[t]
+    nxt = prev.copy()
+    nt = targets.shape[0]
     for it in range(maxit):
-        for t in nb.prange(targets.shape[0]):
-            nb_[targets[t]] = b[t]
         changed = 0
-        for t in nb.prange(targets.shape[0]):
-            m = b[t]
-            for k in range(offs[t], offs[t + 1]):
-                bj = nb_[nbr[k]] - 1
-                if bj > m:
-                    m = bj
-            out[t] = m
-            if m != b[t]:
-                changed += 1
-        b[:] = out
+        if nt >= PARALLEL_MIN_TARGETS:
+            for t in nb.prange(nt):
+                if _raise_bin(t, targets, offs, nbr, prev, b, nxt):
+                    changed += 1
+        else:
+            for t in range(nt):
+                if _raise_bin(t, targets, offs, nbr, prev, b, nxt):
+                    changed += 1
         if changed == 0:
             break
+        prev, nxt = nxt, prev  # every target writes its entry of nxt in the next sweep; the rest is bins
     return b
+
+
+@nb.njit(cache=True, inline="always")
+def _scatter_bins(c, npart, targets, offs, nbr, bins, part):
+    """Part c of npart of the active targets: part[c, j] = max over them of (their bin - 1)."""
+    nt = targets.shape[0]
+    for t in range(c * nt // npart, (c + 1) * nt // npart):
+        bi = bins[targets[t]] - 1
+        for k in range(offs[t], offs[t + 1]):
+            j = nbr[k]
+            if bi > part[c, j]:
+                part[c, j] = bi
 
 
 @nb.njit(cache=True, parallel=True)
@@ -57,15 +88,13 @@ def wake_bins(targets, offs, nbr, bins, n):
     A large active set is split into WAKE_PARTS fixed parts, each scattering its maxima into its own int8
     array in parallel; the merge takes the maximum, so the result does not depend on the thread count."""
     nt = targets.shape[0]
-    npart = WAKE_PARTS if nt >= 2000 else 1
+    npart = WAKE_PARTS if nt >= PARALLEL_MIN_TARGETS else 1
     part = np.full((npart, n), -1, np.int8)  # bins <= MAX_BIN = 30
-    for c in nb.prange(npart):
-        for t in range(c * nt // npart, (c + 1) * nt // npart):
-            bi = bins[targets[t]] - 1
-            for k in range(offs[t], offs[t + 1]):
-                j = nbr[k]
-                if bi > part[c, j]:
-                    part[c, j] = bi
+    if npart > 1:
+        for c in nb.prange(npart):
+            _scatter_bins(c, npart, targets, offs, nbr, bins, part)
+    else:  # serial: no thread wake-up
+        _scatter_bins(0, 1, targets, offs, nbr, bins, part)
     rows = np.empty(n, np.int64)
     need = np.empty(n, np.int64)
     m = 0
@@ -109,30 +138,30 @@ def _bins_of(dt, DT, prev, T, top, max_bin):
     return b, -1
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _closing_state(active, tick0, tick1, dtick, vel, acc, tau, vT):
     """Per active particle at the end of its step: the closing half kick tau = (tick1 - tick0) dtick / 2
     and its velocity after the hydro part of that kick, vT = v + tau a (the drag partners' view)."""
-    for t in nb.prange(active.shape[0]):
+    for t in range(active.shape[0]):
         i = active[t]
         tau[t] = 0.5 * (tick1[i] - tick0[i]) * dtick
         for k in range(3):
             vT[i, k] = vel[i, k] + tau[t] * acc[i, k]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _copy_rows(rows, src, dst):
     """dst[rows] = src[rows] for (n, 3) arrays."""
-    for t in nb.prange(rows.shape[0]):
+    for t in range(rows.shape[0]):
         i = rows[t]
         for k in range(3):
             dst[i, k] = src[i, k]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _predict(vel, acc, tick0, tick1, T, dtick, out):
     """out = vel + acc (T - (tick0 + tick1) / 2) dtick, per particle."""
-    for i in nb.prange(vel.shape[0]):
+    for i in range(vel.shape[0]):
         f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
         for k in range(3):
             out[i, k] = vel[i, k] + acc[i, k] * f

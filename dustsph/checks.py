@@ -13,8 +13,9 @@ import numpy as np
 
 from .errors import SimulationError
 
-# below this many rows a serial pass is faster than waking the threads (crossover: benchmarks/README.md)
-PARALLEL_MIN_ROWS = 5_000
+# below this many rows a serial pass: alone the crossover lies near 5 000 rows, but every parallel region
+# wakes the threads, which on cores shared with other runs costs milliseconds (benchmarks/README.md)
+PARALLEL_MIN_ROWS = 50_000
 
 
 @nb.njit(cache=True, inline="always")
@@ -101,7 +102,7 @@ def check_finite(p, acc, rows, where: str, time: float, nstep: int, state_only: 
             )
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def scan_drifted(pos, vel, rows, r_in, r_out):
     """One pass over the drifted ``rows``: how many lie closer to the star than r_in or farther than r_out,
     and how many have a non-finite position or velocity (the drift's checks, fused: three passes cost as
@@ -110,7 +111,7 @@ def scan_drifted(pos, vel, rows, r_in, r_out):
     n_bad = 0
     r_in2 = r_in * r_in
     r_out2 = r_out * r_out
-    for t in nb.prange(rows.shape[0]):
+    for t in range(rows.shape[0]):
         i = rows[t]
         x = pos[i, 0]
         y = pos[i, 1]

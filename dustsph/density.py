@@ -462,20 +462,20 @@ def int_max(a):
     return int(m)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _search_h(h, targets, factor, scalar, hs):
     """hs = h, then hs[targets] *= factor (per target; ``scalar`` where factor is empty)."""
-    for i in nb.prange(h.shape[0]):
+    for i in range(h.shape[0]):
         hs[i] = h[i]
-    for t in nb.prange(targets.shape[0]):
+    for t in range(targets.shape[0]):
         hs[targets[t]] *= factor[t] if factor.shape[0] else scalar
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def next_search_factor(targets, h, h_before, out, base):
     """out[targets] = base * clip(h / h_before, 1, 1.5): the search widening for the targets' next
     evaluation, from the growth of h over this step (h_before: per target)."""
-    for t in nb.prange(targets.shape[0]):
+    for t in range(targets.shape[0]):
         i = targets[t]
         g = h[i] / h_before[t]
         if g < 1.0:

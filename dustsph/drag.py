@@ -385,8 +385,8 @@ def implicit_dust(
         m11 = 0.0
         m12 = 0.0
         m22 = 0.0
-        b0 = np.zeros(3)
-        ba = np.zeros(3)
+        b0x = b0y = b0z = 0.0  # scalars: no allocation per target
+        bax = bay = baz = 0.0
         for k in range(offs[row], offs[row + 1]):
             c = coef[k]
             if c == 0.0:
@@ -409,13 +409,15 @@ def implicit_dust(
                 + (vbase[j, 2] - sh * acc[j, 2]) * dz
             )
             pa = acc[j, 0] * dx + acc[j, 1] * dy + acc[j, 2] * dz
-            b0[0] += cx * pv
-            b0[1] += cy * pv
-            b0[2] += cz * pv
-            ba[0] += cx * pa
-            ba[1] += cy * pa
-            ba[2] += cz * pa
-        v = vel[i].copy()
+            b0x += cx * pv
+            b0y += cy * pv
+            b0z += cz * pv
+            bax += cx * pa
+            bay += cy * pa
+            baz += cz * pa
+        v0 = vel[i, 0]
+        v1 = vel[i, 1]
+        v2 = vel[i, 2]
         # A = I + dt M (symmetric positive definite): inverse by cofactors
         a00 = 1.0 + dt * m00
         a11 = 1.0 + dt * m11
@@ -435,15 +437,15 @@ def implicit_dust(
         az = acc[i, 2] + frec[i, 2] if recon else acc[i, 2]
         for sub in range(nsub[t]):
             f = (sub + 1) * dt
-            r0 = v[0] + dt * ax + dt * (b0[0] + f * ba[0])
-            r1 = v[1] + dt * ay + dt * (b0[1] + f * ba[1])
-            r2_ = v[2] + dt * az + dt * (b0[2] + f * ba[2])
-            v[0] = (c00 * r0 + c01 * r1 + c02 * r2_) / det
-            v[1] = (c01 * r0 + c11 * r1 + c12 * r2_) / det
-            v[2] = (c02 * r0 + c12 * r1 + c22 * r2_) / det
-        vout[i, 0] = v[0]
-        vout[i, 1] = v[1]
-        vout[i, 2] = v[2]
+            r0 = v0 + dt * ax + dt * (b0x + f * bax)
+            r1 = v1 + dt * ay + dt * (b0y + f * bay)
+            r2_ = v2 + dt * az + dt * (b0z + f * baz)
+            v0 = (c00 * r0 + c01 * r1 + c02 * r2_) / det
+            v1 = (c01 * r0 + c11 * r1 + c12 * r2_) / det
+            v2 = (c02 * r0 + c12 * r1 + c22 * r2_) / det
+        vout[i, 0] = v0
+        vout[i, 1] = v1
+        vout[i, 2] = v2
 
 
 def implicit_coupled_block(

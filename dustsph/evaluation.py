@@ -76,7 +76,7 @@ def _column_sums(a):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _target_state(
     targets,
     species,
@@ -105,7 +105,7 @@ def _target_state(
     Omega = 1 + h / (3 rho) d rho / dh (1 without grad-h terms), c_s, the gas pressure (0 for dust), the void
     fraction theta (gas: 1 - rho_dust / rho_int; dust: 1) and, with Balsara's switch,
     f = |div v| / (|div v| + |curl v| + 1e-4 c_s / h)."""
-    for t in nb.prange(targets.shape[0]):
+    for t in range(targets.shape[0]):
         i = targets[t]
         gas = species[i] == GAS
         rg = rho_gas[i]

@@ -338,6 +338,13 @@ def symmetric(tree: Tree, h: np.ndarray, targets: np.ndarray, support: float = 2
     return _per_particle(tree, h, targets, support * h[targets], support)
 
 
+@nb.njit(cache=True)
+def serial_zeros(n, dtype):
+    """np.zeros(n, dtype) inside a parallel function without its own parallel region (an array expression
+    there would wake the threads: a barrier that costs more than the fill, and far more on shared cores)."""
+    return np.zeros(n, dtype)
+
+
 @nb.njit(cache=True, inline="always")
 def _gap2(alo, ahi, blo, bhi, box):
     """Squared distance between two axis-aligned boxes (minimum image along periodic axes)."""
@@ -400,8 +407,8 @@ def _group_candidates(
     ng = gstart.shape[0] - 1
     glo = np.empty((ng, 3))
     ghi = np.empty((ng, 3))
-    grad = np.zeros(ng)
-    ccount = np.zeros(ng + 1, np.int64)
+    grad = serial_zeros(ng, np.float64)
+    ccount = serial_zeros(ng + 1, np.int64)
     buf = np.empty(ng * cap, IDX)
     for g in nb.prange(ng):
         for k in range(3):
@@ -433,7 +440,9 @@ def _group_candidates(
             cap,
         )
     coffs = np.cumsum(ccount)
-    cmax = ccount.max() if ng else 0
+    cmax = 0
+    for g in range(ng + 1):  # a loop: ccount.max() would be a parallel region
+        cmax = max(cmax, ccount[g])
     cand = np.empty(coffs[-1], IDX)
     for g in nb.prange(ng):
         s = coffs[g]
@@ -506,12 +515,12 @@ def select_pairs(targets, gstart, coffs, cand, pos, box, h, radius, mode):
     """Per target t (sorted, in groups), the group candidates j with r_ij < max(radius[t], mode h_j), in
     candidate order: CSR (offs, nbr) in the sorted target order. Distances are computed once (a mask)."""
     ng = gstart.shape[0] - 1
-    moffs = np.zeros(ng + 1, np.int64)
+    moffs = serial_zeros(ng + 1, np.int64)
     for g in range(ng):
         moffs[g + 1] = moffs[g] + (gstart[g + 1] - gstart[g]) * (coffs[g + 1] - coffs[g])
     mask = np.empty(moffs[-1], np.bool_)
     nt = targets.shape[0]
-    counts = np.zeros(nt + 1, np.int64)
+    counts = serial_zeros(nt + 1, np.int64)
     for g in nb.prange(ng):
         nc = coffs[g + 1] - coffs[g]
         c4 = np.empty((nc, 4))

@@ -22,7 +22,7 @@ from .errors import SimulationError
 from .particles import DUST, GAS
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _step_limits(
     rows,
     cs,
@@ -48,7 +48,7 @@ def _step_limits(
     limit), drag_fac 2 with backreaction; dt_orbit > 0 and dt_max > 0 switch those limits on; without
     ``dust_courant`` a grain's Courant limit is the gas's at its place, viscous terms included (the
     attachment criterion)."""
-    for t in nb.prange(rows.shape[0]):
+    for t in range(rows.shape[0]):
         i = rows[t]
         c = cs[i]
         if species[i] == GAS:
