@@ -212,7 +212,7 @@ def case_settling(out: Path) -> Path:
         "--set",
         "grain_size_cm=0.01",
         "--set",
-        "n_xy=8",
+        "n_xy=12",
         *_sets("settling"),
         "--force",
         "-o",
