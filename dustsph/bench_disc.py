@@ -21,7 +21,9 @@ parallel efficiency of a trivially parallel compute loop and of a random gather 
 100 au (``orbit_100au``: substeps, particle updates, wall time), measured when the run covers 1000 yr and
 scaled from the run otherwise. With ``--repeat N`` every case runs N times (the thread counts alternating) and
 the fastest run is reported, the walls of all under ``wall_s_runs``: on a shared machine the fastest is the
-least disturbed.
+least disturbed. With ``--concurrent K`` K copies of each case then run at once (``concurrent``: their walls
+and the largest against the fastest alone). The 2-thread cases are compared with issue 23's targets
+(:data:`TARGETS`; printed, and under ``targets`` in the JSON).
 """
 
 from __future__ import annotations
@@ -42,6 +44,13 @@ REFERENCE = {
         "peak_rss_mb": 46.0,
     },
     0.5: {"wall_s_per_yr": 447.0},
+}
+
+# issue 23's targets for this configuration on 2 threads
+TARGETS = {
+    "updates_per_s_per_core": 90000.0,  # R_in >= 1 au
+    "yr_per_wall_hour": 15000.0,  # R_in < 1 au, over >= 100 yr
+    "concurrent_ratio": 3.0,  # each of two such runs at once on the same cores, against its wall alone
 }
 
 
@@ -142,23 +151,82 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
 
 
 def run_case(
-    n_gas: int, r_in: float, years: float, threads: int, stepping: str = "block", physics: dict | None = None
-) -> dict:
+    n_gas: int,
+    r_in: float,
+    years: float,
+    threads: int,
+    stepping: str = "block",
+    physics: dict | None = None,
+    copies: int = 1,
+):
+    """One case in a fresh process; with ``copies`` > 1 that many processes of it at once (a machine shared
+    with other runs), returning the list of their results."""
     ctx = mp.get_context("spawn")
-    q = ctx.Queue()
-    proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q, physics))
-    proc.start()
-    r = None
-    while r is None:
-        try:
-            r = q.get(timeout=1.0)
-        except queue.Empty:
-            if not proc.is_alive():
-                break
-    proc.join()
-    if r is None or proc.exitcode != 0:
-        raise RuntimeError(f"benchmark case R_in={r_in} au failed (exit code {proc.exitcode})")
-    return r
+    runs = []
+    for _ in range(copies):
+        q = ctx.Queue()
+        proc = ctx.Process(target=_case, args=(n_gas, r_in, years, threads, stepping, q, physics))
+        proc.start()
+        runs.append((proc, q))
+    out = []
+    for proc, q in runs:
+        r = None
+        while r is None:
+            try:
+                r = q.get(timeout=1.0)
+            except queue.Empty:
+                if not proc.is_alive():
+                    break
+        proc.join()
+        if r is None or proc.exitcode != 0:
+            raise RuntimeError(f"benchmark case R_in={r_in} au failed (exit code {proc.exitcode})")
+        out.append(r)
+    return out[0] if copies == 1 else out
+
+
+def targets(cases: list[dict]) -> list[dict]:
+    """Each measured case against the targets of :data:`TARGETS` that apply to it (2 threads): a list of
+    {case, quantity, target, value, met} (``note`` where the run is shorter than the target asks)."""
+    rows = []
+    for c in cases:
+        if c["threads"] != 2:
+            continue
+        name = f"R_in = {c['R_in_au']:g} au"
+        if c["R_in_au"] >= 1.0:
+            v = c["updates_per_s_per_core"]
+            rows.append(
+                {
+                    "case": name,
+                    "quantity": "updates_per_s_per_core",
+                    "target": ">= 90000",
+                    "value": v,
+                    "met": v >= TARGETS["updates_per_s_per_core"],
+                }
+            )
+        else:
+            v = c["yr_per_wall_hour"]
+            row = {
+                "case": name,
+                "quantity": "yr_per_wall_hour",
+                "target": ">= 15000",
+                "value": v,
+                "met": v >= TARGETS["yr_per_wall_hour"],
+            }
+            if c["simulated_yr"] < 100.0:
+                row["note"] = f"over {c['simulated_yr']:g} yr; the target is over >= 100 yr (--years-inner)"
+            rows.append(row)
+        if "concurrent" in c:
+            v = c["concurrent"]["ratio_to_solo"]
+            rows.append(
+                {
+                    "case": name,
+                    "quantity": "concurrent_ratio",
+                    "target": "<= 3",
+                    "value": v,
+                    "met": v <= TARGETS["concurrent_ratio"],
+                }
+            )
+    return rows
 
 
 def _ceiling_case(threads: int, queue) -> None:
@@ -250,6 +318,13 @@ def _describe(r: dict) -> str:
         f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
         f"{r['compile_or_cache_load_s']:.1f} s (excluded)",
     ]
+    if "concurrent" in r:
+        cc = r["concurrent"]
+        lines.append(
+            f"  {cc['processes']} such runs at once: "
+            + ", ".join(f"{w:.1f}" for w in cc["wall_s"])
+            + f" s, {cc['ratio_to_solo']:.2f} times the wall alone"
+        )
     if len(r.get("wall_s_runs", [])) > 1:
         lines.insert(2, "  fastest of " + ", ".join(f"{w:.1f}" for w in r["wall_s_runs"]) + " s")
     if "wall_s" in ref:
@@ -278,6 +353,9 @@ def main(args) -> None:
     repeat = int(getattr(args, "repeat", 1))
     if repeat < 1:
         raise ValueError(f"--repeat {repeat}: must be >= 1")
+    concurrent = int(getattr(args, "concurrent", 1))
+    if concurrent < 1:
+        raise ValueError(f"--concurrent {concurrent}: must be >= 1")
     cases = []
     for r_in in radii:
         years = args.years if r_in >= 1.0 else args.years_inner
@@ -288,6 +366,16 @@ def main(args) -> None:
         for nt in threads:
             r = min(runs[nt], key=lambda c: c["wall_s"])  # the fastest: the least disturbed by other load
             r["wall_s_runs"] = [c["wall_s"] for c in runs[nt]]
+            if concurrent > 1:
+                walls = [
+                    c["wall_s"]
+                    for c in run_case(args.n_gas, r_in, years, nt, args.time_stepping, physics, concurrent)
+                ]
+                r["concurrent"] = {
+                    "processes": concurrent,
+                    "wall_s": walls,
+                    "ratio_to_solo": max(walls) / r["wall_s"],
+                }
             cases.append(r)
             if not args.json:
                 print(_describe(r), flush=True)
@@ -309,6 +397,14 @@ def main(args) -> None:
                 f"{100 * ceiling['compute_efficiency']:.0f} %, a random gather "
                 f"{100 * ceiling['gather_efficiency']:.0f} % (the ceiling of any code's parallel loops here)"
             )
+    met = targets(cases)
+    if not args.json:
+        for t in met:
+            print(
+                f"target {t['case']}, {t['quantity']} {t['target']}: {t['value']:,.2f} "
+                f"{'met' if t['met'] else 'NOT met'}" + (f" ({t['note']})" if "note" in t else ""),
+                flush=True,
+            )
     if args.json:
         five = [c for c in cases if c["R_in_au"] == 5.0] or cases
         main_case = max(five, key=lambda c: c["threads"])  # the 2-thread figures of the targets
@@ -324,6 +420,7 @@ def main(args) -> None:
             )
         }
         out["cases"] = cases
+        out["targets"] = met
         out["machine_ceiling"] = ceiling
         out["reference"] = {str(k): v for k, v in REFERENCE.items()}
         print(json.dumps(out, indent=1))

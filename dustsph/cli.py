@@ -336,6 +336,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="disc: runs per case, the fastest reported (a shared machine's load varies)",
     )
+    s.add_argument(
+        "--concurrent",
+        type=int,
+        default=1,
+        help="disc: also run this many copies of each case at once (a machine shared with other runs) "
+        "and report their walls against the one alone",
+    )
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 

@@ -351,3 +351,21 @@ def test_bench_disc_json_keys():
     assert orbit["scaled"] and orbit["measured_over_yr"] == 2
     assert orbit["particle_updates"] == pytest.approx(500 * out["particle_updates"])
     assert orbit["wall_s"] == pytest.approx(500 * out["wall_s"])
+
+
+def test_bench_disc_concurrent_and_targets():
+    """--concurrent 2: two copies of the case at once, their walls against the one alone; the 2-thread
+    cases are compared with the speed issue's targets (printed and in the JSON)."""
+    import json
+
+    args = ("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 1, "--threads", 2, "--concurrent", 2)
+    out = json.loads(dustsph(*args, "--json").stdout)
+    cc = out["cases"][0]["concurrent"]
+    assert cc["processes"] == 2 and len(cc["wall_s"]) == 2
+    assert cc["ratio_to_solo"] == pytest.approx(max(cc["wall_s"]) / out["wall_s"])
+    got = {t["quantity"]: t for t in out["targets"]}
+    assert set(got) == {"updates_per_s_per_core", "concurrent_ratio"}
+    assert got["updates_per_s_per_core"]["value"] == out["updates_per_s_per_core"]
+    assert got["concurrent_ratio"]["met"] == (cc["ratio_to_solo"] <= 3.0)
+    r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--concurrent", 0, check=False)
+    assert r.returncode == 2 and "--concurrent 0" in r.stderr
