@@ -86,12 +86,20 @@ def stopping_time(s, rho_int, rho_g, cs, dv, lam_rho):
 
 
 @nb.njit(cache=True, inline="always")
+def drag_pair_shape(r, r2, hi, hj, kernel_kind, kk):
+    """(Dbar_ij, r^2 + eta^2 hbar^2): the mean of the pair's drag kernels with h_i and h_j and the softened
+    r^2 of :func:`drag_pair_weight`, computed once where a pair needs several weights."""
+    hbar = 0.5 * (hi + hj)
+    dbar = 0.5 * (drag_kernel_k(r, hi, kernel_kind, kk) + drag_kernel_k(r, hj, kernel_kind, kk))
+    return dbar, r2 + ETA2 * hbar * hbar
+
+
+@nb.njit(cache=True, inline="always")
 def drag_pair_weight(pref, r, r2, hi, hj, kernel_kind, kk):
     """pref x Dbar_ij r^2 / (r^2 + eta^2 hbar^2), Dbar the mean of the pair's drag kernels with h_i and h_j:
     the one weight of every drag sum (the pair coefficients and their normalisation); symmetric in i, j."""
-    hbar = 0.5 * (hi + hj)
-    dbar = 0.5 * (drag_kernel_k(r, hi, kernel_kind, kk) + drag_kernel_k(r, hj, kernel_kind, kk))
-    return pref * dbar * r2 / (r2 + ETA2 * hbar * hbar)
+    dbar, den = drag_pair_shape(r, r2, hi, hj, kernel_kind, kk)
+    return pref * dbar * r2 / den
 
 
 @nb.njit(cache=True, inline="always")
@@ -135,13 +143,56 @@ def drag_pair(
     """c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) of a pair of different species
     (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair
     exchanges equal and opposite momentum."""
+    c, reg, dbar, den = _drag_pair_and_shape(
+        i,
+        j,
+        r,
+        r2,
+        vel,
+        mass,
+        h,
+        species,
+        rho_own,
+        cs,
+        mode,
+        s,
+        rho_int,
+        lam_rho,
+        k_const,
+        ts_const,
+        kernel_kind,
+        kk,
+    )
+    return c, reg
+
+
+@nb.njit(cache=True, inline="always")
+def _drag_pair_and_shape(
+    i,
+    j,
+    r,
+    r2,
+    vel,
+    mass,
+    h,
+    species,
+    rho_own,
+    cs,
+    mode,
+    s,
+    rho_int,
+    lam_rho,
+    k_const,
+    ts_const,
+    kernel_kind,
+    kk,
+):
+    """:func:`drag_pair` and the pair's :func:`drag_pair_shape` (for its normalisation weight)."""
     d = i if species[i] == DUST else j
     g = j if species[i] == DUST else i
     kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
-    c = drag_pair_weight(
-        3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]), r, r2, h[i], h[j], kernel_kind, kk
-    )
-    return c, reg
+    dbar, den = drag_pair_shape(r, r2, h[i], h[j], kernel_kind, kk)
+    return 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / den, reg, dbar, den
 
 
 @nb.njit(cache=True, parallel=True)
@@ -214,7 +265,7 @@ def pair_coefficients(
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
-            c, reg = drag_pair(
+            c, reg, dbar, den = _drag_pair_and_shape(
                 i,
                 j,
                 r,
@@ -236,8 +287,8 @@ def pair_coefficients(
             )
             if si == DUST and reg >= 0:
                 regimes[t, reg] += 1
-            if inline:
-                ssum += drag_pair_weight(mass[j] / rho_own[j], r, r2, h[i], h[j], kernel_kind, kk)
+            if inline:  # the pair's weight in S_i, with the kernels evaluated once
+                ssum += mass[j] / rho_own[j] * dbar * r2 / den
             elif (
                 norm[0] >= 0.0
             ):  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
