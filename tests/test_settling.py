@@ -235,7 +235,9 @@ def test_1cm_one_dust_per_gas_midplane_gas_density(column8, h_from):
 def test_1cm_damped_oscillation():
     gas, cfg = _relaxed_column(n_xy=16, t_relax=12.0, vz_rms_max=0.02)  # buckled surface saturated
     om, H = cfg["omega"], cfg["H"]
-    sim = Simulation(_with_dust(gas, "1cm", every=16))
+    # h from both species (BF05 eq. 9): with one grain per 16 gas particles a dust h from the dust alone would
+    # be 16^(1/3) times the gas's and reach half the periodic box
+    sim = Simulation(_with_dust(gas, "1cm", every=16), {"h_from": "all"})
     g = Grains(sim, cfg)
     assert om * g.ts0 > 5  # weak drag: St ~ 6 at the midplane
     up = g.z0 > 0.5 * H

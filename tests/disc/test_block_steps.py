@@ -74,6 +74,9 @@ def _sigma(sim, edges):
 @pytest.mark.parametrize("viscosity", ["bf05", "disc-default"])
 def test_block_steps_match_global_steps(viscosity):
     physics = {"av_beta": 0.0, "av_noise": 0.0} if viscosity == "bf05" else {}
+    # h from both species (BF05 eq. 9), as when this test was written: with h per species 8 000 gas particles
+    # leave only the outermost bin resolved (median h/H > 1 inside ~160 au), too few to compare
+    physics["h_from"] = "all"
     snap = add_dust(
         setups.make("disc", ["N_gas=8000", "R_in_au=5", "r_acc_au=4", "H_over_R=0.1", "seed=7"]), "1mm"
     )
