@@ -140,54 +140,10 @@ def drag_pair(
     kernel_kind,
     kk,
 ):
-    """c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) of a pair of different species
-    (before any normalisation) and its regime: c_ij / m_j is symmetric, so with backreaction the pair
-    exchanges equal and opposite momentum."""
-    c, reg, dbar, den = _drag_pair_and_shape(
-        i,
-        j,
-        r,
-        r2,
-        vel,
-        mass,
-        h,
-        species,
-        rho_own,
-        cs,
-        mode,
-        s,
-        rho_int,
-        lam_rho,
-        k_const,
-        ts_const,
-        kernel_kind,
-        kk,
-    )
-    return c, reg
-
-
-@nb.njit(cache=True, inline="always")
-def _drag_pair_and_shape(
-    i,
-    j,
-    r,
-    r2,
-    vel,
-    mass,
-    h,
-    species,
-    rho_own,
-    cs,
-    mode,
-    s,
-    rho_int,
-    lam_rho,
-    k_const,
-    ts_const,
-    kernel_kind,
-    kk,
-):
-    """:func:`drag_pair` and the pair's :func:`drag_pair_shape` (for its normalisation weight)."""
+    """(c_ij, regime, Dbar_ij, r^2 + eta^2 hbar^2) of a pair of different species: c_ij = 3 m_j K_ij /
+    (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) before any normalisation (c_ij / m_j is symmetric, so
+    with backreaction the pair exchanges equal and opposite momentum), and the pair's :func:`drag_pair_shape`
+    for its normalisation weight."""
     d = i if species[i] == DUST else j
     g = j if species[i] == DUST else i
     kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
@@ -265,7 +221,7 @@ def pair_coefficients(
             if r2 == 0.0:
                 continue
             r = np.sqrt(r2)
-            c, reg, dbar, den = _drag_pair_and_shape(
+            c, reg, dbar, den = drag_pair(
                 i,
                 j,
                 r,

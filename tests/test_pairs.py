@@ -115,8 +115,8 @@ def test_drag_pair_coefficients_are_symmetric(kernel, kind, mode):
             kind,
             kk,
         )
-        cij, rij = drag_pair(0, 1, r, r2, *args)
-        cji, rji = drag_pair(1, 0, r, r2, *args)
+        cij, rij, _, _ = drag_pair(0, 1, r, r2, *args)
+        cji, rji, _, _ = drag_pair(1, 0, r, r2, *args)
         assert cij > 0 and rij == rji and (rij >= 0) == (mode == 0)
         assert cij / a["mass"][1] == pytest.approx(cji / a["mass"][0], rel=RTOL, abs=0)
         hi, hj = a["h"]
