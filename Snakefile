@@ -24,6 +24,7 @@ include: "workflow/rules/dust.smk"
 include: "workflow/rules/reduce.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/summary.smk"
+include: "workflow/rules/reference.smk"
 
 
 localrules:

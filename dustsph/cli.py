@@ -346,12 +346,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true")
     s.set_defaults(func=_cmd_bench)
 
-    from . import interop, summary
+    from . import interop, reference, summary
     from .analysis import commands
 
     commands.register(sub)  # reduce, plot
     summary.register(sub)  # summary
     interop.register(sub)  # export
+    reference.register(sub)  # reference
     return ap
 
 

@@ -240,6 +240,18 @@ def test_tiny_study_outputs(tiny_study):
     assert "Nothing to be done" in again
 
 
+def test_tiny_study_reference_set(tiny_study):
+    """`snakemake reference` curates the finished study (nothing else reruns) into a set that checks."""
+    from dustsph import reference
+
+    d, _ = tiny_study
+    out = run_snakemake(d, "--cores", "1", "reference", "--configfile", TINY).stdout
+    assert job_counts(out) == {"reference": 1}, out
+    prov = reference.check(d / "results" / "reference" / "default")
+    assert sorted(prov["reductions"]) == ["100um", "1mm"]
+    assert prov["command"].startswith("snakemake --cores 2 reference --configfile ")
+
+
 def test_tiny_study_netcdf(tiny_study):
     xr = pytest.importorskip("xarray")
     d, _ = tiny_study
