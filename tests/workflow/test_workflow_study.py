@@ -45,7 +45,7 @@ def test_dry_run_default_study(workdir):
         assert f"results/reduce/{size}.nc" in out
 
 
-@pytest.mark.parametrize("preset, sizes", [("paper-lowres", 8), ("paper-highres", 4)])
+@pytest.mark.parametrize("preset, sizes", [("paper-lowres", 8), ("paper-highres", 4), ("fig56-80k", 2)])
 def test_dry_run_presets(workdir, preset, sizes):
     out = run_snakemake(
         workdir, "-n", "--cores", "2", "--configfile", REPO / "workflow" / "presets" / f"{preset}.yaml"
