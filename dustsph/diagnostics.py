@@ -16,18 +16,23 @@ from .drag import lambda_rho_code
 N_RADIAL_BINS = 8  # log-spaced radial bins of the resolution profiles
 
 
-def sph_densities(snap):
+def sph_densities(snap, with_partners: bool = False):
     """Gas and dust densities (code units) at EVERY particle of ``snap``, by SPH gather sums with the
-    snapshot's h and the kernel of its run (:func:`dustsph.density.compute_densities`, BF05 eq. 8), so
-    rho_gas at a dust particle is the gas density the drag there sees."""
+    snapshot's h and the kernel of its run (:func:`dustsph.density.compute_densities`, BF05 eq. 8).
+
+    A dust particle whose own kernel holds no gas can still lie inside gas kernels, and the pair drag acts
+    there (the pairs reach max(h_d, h_g); their t_s takes the gas particle's density): its rho_gas is the
+    scatter estimate sum_g m_g W(r, h_g) instead, so rho_gas at a dust particle is the gas density its drag
+    sees. With ``with_partners`` also the number of gas particles within reach of each particle."""
     from .config import Physics
     from .density import compute_densities
     from .kernel import kernel_code, support
     from .neighbours import Tree, symmetric
+    from .particles import GAS
 
     p = snap.particles
     if p.n == 0:
-        return np.zeros(0), np.zeros(0)
+        return (np.zeros(0), np.zeros(0)) + ((np.zeros(0, np.int64),) if with_partners else ())
     ph = Physics.from_dict(snap.config.get("physics") or {})
     kk = kernel_code(ph.kernel)
     box = np.asarray(ph.box, dtype=np.float64)
@@ -35,7 +40,22 @@ def sph_densities(snap):
     targets = np.arange(p.n, dtype=np.int64)
     offs, nbr = symmetric(tree, p.h, targets, support(kk))
     rho_g, rho_d, _, _ = compute_densities(p.pos, p.h, p.mass, p.species, box, targets, offs, nbr, kk)
-    return rho_g, rho_d
+    i = np.repeat(targets, np.diff(offs))
+    gas_j = p.species[nbr] == GAS
+    partners = np.bincount(i[gas_j & (i != nbr)], minlength=p.n)
+    lone = np.nonzero((p.species != GAS) & (rho_g <= 0) & (partners > 0))[0]
+    if len(lone):
+        from .analysis.interpolate import _w_np
+
+        sel = np.isin(i, lone) & gas_j
+        a, b = i[sel], nbr[sel]
+        d = p.pos[a] - p.pos[b]
+        per = box > 0
+        d[:, per] -= box[per] * np.round(d[:, per] / box[per])
+        hb = p.h[b]
+        w = p.mass[b] * _w_np(np.linalg.norm(d, axis=1) / hb, kk) / hb**3
+        rho_g[lone] = np.bincount(a, w, p.n)[lone]
+    return (rho_g, rho_d) + ((partners,) if with_partners else ())
 
 
 def disc_geometry(pos, ph):

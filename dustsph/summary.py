@@ -95,7 +95,7 @@ def _disc_geometry(snap, phys):
     return diagnostics.disc_geometry(snap.particles.pos, phys)
 
 
-def _stokes(snap, phys, geom, rho_g):
+def _stokes(snap, phys, geom, rho_g, partners):
     p = snap.particles
     dust = p.species == DUST
     out = {
@@ -117,7 +117,7 @@ def _stokes(snap, phys, geom, rho_g):
     ok = rg > 0
     with np.errstate(divide="ignore", invalid="ignore"):
         ts = np.where(ok, s * rho_int / (np.where(ok, rg, 1.0) * cs_d), np.inf)  # Epstein, BF05 eq. 19
-    out["n_without_gas"] = int(np.count_nonzero(~ok))
+    out["n_without_gas"] = int(np.count_nonzero(partners[dust] == 0))
     if geom is not None:
         st = omega[dust] * ts
         if np.any(ok):
@@ -246,7 +246,7 @@ def _summarise_run(paths_times, group_key):
     phys = _physics(snap)
     geom = _disc_geometry(snap, phys)
     p = snap.particles
-    rho_g, _ = sph_densities(snap)
+    rho_g, _, partners = sph_densities(snap, with_partners=True)
     m = snap.species_mass()
     init = snap.initial_mass
     total0 = float(init.sum())
@@ -269,7 +269,7 @@ def _summarise_run(paths_times, group_key):
         "n_gas": p.count(GAS),
         "n_dust": p.count(DUST),
         "zeta": _f(phys.zeta),
-        "stokes": _stokes(snap, phys, geom, rho_g),
+        "stokes": _stokes(snap, phys, geom, rho_g, partners),
         "mu1_radius_au": mu_cross,
         "mu_gt_1": mu_where,
         "mu_midplane_range": mu_range,
@@ -331,7 +331,10 @@ def _flags(s, phys):
             "(s > 9 lambda / 4): the Epstein Stokes numbers above are indicative only"
         )
     if st["n_without_gas"]:
-        flags.append(f"{st['n_without_gas']} dust particle(s) have no gas within their kernel (no drag)")
+        flags.append(
+            f"{st['n_without_gas']} dust particle(s) have no gas within their kernel or any gas kernel "
+            "(no drag)"
+        )
     esc = s["escaped"]["fraction_dust"]
     if esc is not None and esc > th["escaped_dust_fraction"]:
         flags.append(f"escaped: {_pct(esc)} of the dust mass left the domain")

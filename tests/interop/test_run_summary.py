@@ -157,3 +157,30 @@ def test_carried_grains_are_not_flagged_overdamped(snapshots, tmp_path):
     (r,) = run_summary([path])["runs"]
     assert r["stokes"]["overdamped_fraction"] == 0.0
     assert not any(f.startswith("overdamped") for f in r["flags"])
+
+
+def test_dust_inside_gas_kernels_only_has_drag(snapshots, tmp_path):
+    """A grain whose own (small) kernel holds no gas but which lies inside gas kernels takes pair drag (the
+    pairs reach max(h_d, h_g)): its St uses the scatter estimate sum_g m_g W(r, h_g) (brute force here) and it
+    is not counted as without gas; a grain beyond every gas kernel is."""
+    from dustsph.diagnostics import sph_densities
+    from dustsph.io import write_snapshot
+
+    snap = read_snapshot(snapshots["1mm"])
+    p = snap.particles
+    g, d = np.nonzero(p.species == GAS)[0], np.nonzero(p.species == DUST)[0]
+    inside, far = d[0], d[1]
+    p.pos[inside] = p.pos[g[0]] + 0.3 * p.h[g[0]] * np.array([1.0, 0.0, 0.0])
+    p.h[inside] = 1e-6 * p.h[g[0]]
+    p.pos[far] = p.pos[g].max(axis=0) * 3.0
+    p.h[far] = 1e-6
+    rho_g, _, partners = sph_densities(snap, with_partners=True)
+    r = np.linalg.norm(p.pos[g] - p.pos[inside], axis=1)
+    assert rho_g[inside] == pytest.approx(np.sum(p.mass[g] * _w_m4(r, p.h[g])), rel=1e-12)
+    assert partners[inside] >= 1 and partners[far] == 0 and rho_g[far] == 0.0
+    path = write_snapshot(tmp_path / "run_1mm" / "snap_00000.h5", snap)
+    (run,) = run_summary([path])["runs"]
+    assert run["stokes"]["n_without_gas"] == 1
+    assert any(
+        "1 dust particle(s) have no gas within their kernel or any gas kernel" in f for f in run["flags"]
+    )
