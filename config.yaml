@@ -1,22 +1,23 @@
-# The default dustsph study: BF05's eight grain sizes at a scale a 2-core laptop finishes in under 30 minutes
-# (`snakemake --cores 2`; measured time in README.md). Compared with BF05 (workflow/presets/paper-lowres.yaml)
-# it uses fewer particles and a larger inner radius (the global time step is set by the innermost, hottest
-# particles), with BF05's times: 8 orbits (at 100 au) of gas relaxation, then 8 orbits with dust.
+# The default dustsph study: BF05's eight grain sizes on a disc that is resolved (h < H) outside ~70 au, at a
+# scale a 2-core machine finishes in well under an hour (`snakemake --cores 2`; measured time in README.md).
+# Compared with BF05 (workflow/presets/paper-lowres.yaml) it has 15 000 gas particles instead of ~25 000 and an
+# inner radius of 30 au instead of 0.5 au (the innermost orbits set the cost, and every particle lies where the
+# figures look), with BF05's times: 8 orbits (at 100 au) of gas relaxation, then 8 orbits with dust.
 # Every key, its unit, range and default: workflow/schemas/config.schema.yaml. Unknown keys are errors.
 
 results: results
 
 disc:
-  N_gas: 2000            # gas particles (BF05 low resolution: ~25 000)
+  N_gas: 15000           # gas particles (BF05 low resolution: ~25 000)
   M_gas: 0.0099          # M_sun
-  R_in_au: 10.0          # au (BF05: 0.5)
+  R_in_au: 30.0          # au (BF05: 0.5)
   R_out_au: 300.0        # au
   p: 1.5                 # Sigma ~ R^-p
   q: 0.375               # c_s ~ R^-q
   H_over_R: 0.1          # at R0_au (not in BF05; 0.1 makes their low resolution unresolved only inside
                          # 20-40 au, as they say: PHYSICS.md section 1); 0.05 is the thinner alternative
   R0_au: 100.0           # au
-  r_acc_au: 8.0          # au, accretion radius (BF05: 0.4 for R_in = 0.5)
+  r_acc_au: 24.0         # au, accretion radius (BF05: 0.4 for R_in = 0.5)
   zeta: 0.1              # artificial viscosity (BF05's Murray term, all pairs)
   av_beta: 0.0           # quadratic viscosity on approaching pairs (BF05: 0)
   av_switch: balsara     # the beta term's switch: balsara, none or reconstructed
