@@ -100,7 +100,10 @@ def _write_readme(out: Path, prov: dict) -> None:
         prov["command"],
         "```",
         "",
-        f"- code: dustsph {prov['dustsph_version']}, git {prov['git_commit']}; curated {prov['created_utc']}",
+        "- computed by: "
+        + "; ".join(sorted({info["computed_by"] for info in prov["reductions"].values()}))
+        + " (the reductions' workflow provenance)",
+        f"- curated by: dustsph {prov['dustsph_version']}, git {prov['git_commit']}, {prov['created_utc']}",
         "- `reduced/SIZE.nc`: the study's reductions in float32 (profiles and masses at every time; the "
         "two-dimensional fields only at the times below, NaN elsewhere)",
         "- `figures/*.png`: `dustsph plot reduced/*.nc` (the set redraws them)",
@@ -163,7 +166,13 @@ def curate(
             target = tmp / "reduced" / path.name
             thin.to_netcdf(target, engine="netcdf4", format="NETCDF4", encoding=enc)
             tsi = ds["time_since_injection_yr"].values
+            try:
+                wf = json.loads(ds.attrs.get("workflow_provenance", "{}"))
+            except ValueError:
+                wf = {}
             info[ds.attrs["grain_label"]] = {
+                "grain_size_cm": float(ds.attrs["grain_size_cm"]),
+                "computed_by": f"dustsph {ds.attrs['dustsph_version']}, git {wf.get('git_commit')}",
                 "file": f"reduced/{path.name}",
                 "source_sha256": _sha256(path),
                 "n_times": int(ds.sizes["time"]),
@@ -171,6 +180,7 @@ def curate(
                 "fields_kept_at_yr": [float(tsi[k]) for k in keep],
             }
             datasets.append(read_netcdf(target))
+        info = dict(sorted(info.items(), key=lambda kv: kv[1]["grain_size_cm"]))
         with tempfile.TemporaryDirectory() as figs:
             draw_figures(datasets, figs)
             (tmp / "figures").mkdir()
