@@ -1,9 +1,10 @@
 """Helpers of the BF05 disc checks (see conftest.py for the discs).
 
-The relaxed discs and the dust runs take minutes to an hour each. With ``DUSTSPH_TEST_CACHE=DIR`` their end
+The relaxed discs and the dust runs take minutes to hours each. With ``DUSTSPH_TEST_CACHE=DIR`` their end
 states are kept in DIR under names that hold the parameters and a hash of the dustsph source code, so a rerun
-of the checks with unchanged code reuses them and any change of the code recomputes them. Without it every
-session recomputes.
+of the checks with unchanged code reuses them and any change of the code recomputes them; a computation in
+progress writes a restart snapshot there every half orbit (``*_partial.h5``), from which a killed session's
+rerun resumes. Without it every session recomputes.
 """
 
 import hashlib
@@ -33,16 +34,23 @@ def _code_hash() -> str:
     return h.hexdigest()[:12]
 
 
-def _cached(name: str, compute):
-    """The Snapshot ``compute()`` returns, kept under DUSTSPH_TEST_CACHE when that is set."""
+def _cache_path(name: str) -> Path | None:
     cache = os.environ.get("DUSTSPH_TEST_CACHE")
-    if not cache:
-        return compute()
-    path = Path(cache) / f"{name}_{_code_hash()}.h5"
+    return Path(cache) / f"{name}_{_code_hash()}.h5" if cache else None
+
+
+def _cached(name: str, compute):
+    """The Snapshot ``compute(partial)`` returns, kept under DUSTSPH_TEST_CACHE when that is set; ``partial``
+    is the restart file of the computation in progress (None without the cache)."""
+    path = _cache_path(name)
+    if path is None:
+        return compute(None)
     if path.is_file():
         return read_snapshot(path, restart=True)
-    snap = compute()
+    partial = path.with_name(path.stem + "_partial.h5")
+    snap = compute(partial)
     write_snapshot(path, snap)
+    partial.unlink(missing_ok=True)
     return read_snapshot(path, restart=True)
 
 
@@ -53,13 +61,24 @@ def evolve(sim, duration):
     return sim
 
 
+def evolve_resumable(start, duration, config, partial):
+    """Simulation from ``start`` evolved for ``duration``, in half orbits, each followed by a restart snapshot
+    ``partial`` (when given); a ``partial`` of an earlier, killed computation is resumed from."""
+    t_end = start.time + duration
+    sim = Simulation(read_snapshot(partial, restart=True) if partial and partial.is_file() else start)
+    while sim.time < t_end - 1e-9 * t_end:
+        evolve(sim, min(0.5 * ORBIT, t_end - sim.time))
+        if partial is not None:
+            write_snapshot(partial, sim.snapshot(config))
+    return sim
+
+
 def relaxed_disc(settings: list[str]):
     """Snapshot of the gas disc ``settings`` (setup keys) after 8 orbits at 100 au."""
 
-    def compute():
+    def compute(partial):
         snap = setups.make("disc", settings)
-        sim = evolve(Simulation(snap), 8 * ORBIT)
-        return sim.snapshot(snap.config)
+        return evolve_resumable(snap, 8 * ORBIT, snap.config, partial).snapshot(snap.config)
 
     return _cached("relaxed_" + "_".join(s.replace("=", "") for s in settings), compute)
 
@@ -70,9 +89,8 @@ def dust_run(relaxed, tag: str, grain: str, duration: float):
     ic = add_dust(relaxed, grain, dust_fraction=0.01)
     initial = ic.particles.copy()
 
-    def compute():
-        sim = evolve(Simulation(ic), duration)
-        return sim.snapshot(ic.config)
+    def compute(partial):
+        return evolve_resumable(ic, duration, ic.config, partial).snapshot(ic.config)
 
     end = _cached(f"dust_{tag}_{grain}_{units.code_to_yr(duration):.0f}yr", compute)
     return initial, Simulation(end)
