@@ -312,7 +312,7 @@ def _config_cases(schema: dict, base: dict) -> list[tuple[list, object]]:
         (sizes, ["1mm", "0mm"]),
         (sizes, ["1mm", 1]),
         (["disc", "R_in_au"], 400.0),
-        (["disc", "r_acc_au"], 12.0),
+        (["disc", "r_acc_au"], base["disc"]["R_in_au"] + 2.0),  # not inside R_in
         (["reduce", "r_min_au"], 1000.0),
         (["initial_gas", "file"], "no/such/dump_00010"),
         (["initial_gas", "infile"], "disc.in"),
