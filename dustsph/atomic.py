@@ -8,12 +8,13 @@ most a hidden ``.NAME.tmpPID`` file, never a half-written file under the final n
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_copy", "atomic_path", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_copy", "atomic_path", "atomic_write_bytes", "atomic_write_text", "file_sha256"]
 
 
 def _fsync_path(path: Path, directory: bool = False) -> None:
@@ -65,3 +66,12 @@ def atomic_copy(src, dst) -> Path:
     with atomic_path(dst) as tmp:
         shutil.copyfile(src, tmp)
     return Path(dst)
+
+
+def file_sha256(path) -> str:
+    """SHA-256 of a file's bytes (hex), read in 1 MiB chunks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()

@@ -22,7 +22,6 @@ state to ``snap_failed.h5`` first.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import math
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, diagnostics, units
+from .atomic import file_sha256
 from .config import Physics
 from .drag import REGIME_NAMES
 from .errors import OutputError, RunInterrupted, SimulationError
@@ -81,14 +81,6 @@ def _close_log(log: logging.Logger) -> None:
     for h in list(log.handlers):
         log.removeHandler(h)
         h.close()
-
-
-def file_sha256(path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def run(

@@ -18,7 +18,6 @@
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import shutil
 import subprocess
@@ -28,18 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import file_sha256 as _sha256
+
 __all__ = ["MAX_MB", "check", "curate", "kept_times"]
 
 MAX_MB = 30.0  # the size cap of a set in git
 FORMAT = 1  # provenance.json's layout
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _git_commit() -> str | None:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import hashlib
 import json
 import os
 import platform
@@ -27,7 +26,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from dustsph.atomic import atomic_path, atomic_write_text
+from dustsph.atomic import atomic_path, atomic_write_text, file_sha256
 
 
 def provenance(info: dict) -> dict:
@@ -63,14 +62,6 @@ def provenance(info: dict) -> dict:
         "host": platform.node(),
         "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def stamp_file(path: Path, text: str, suffix: str | None = None) -> bool:
@@ -114,7 +105,7 @@ def cmd_stamp(args) -> None:
         if args.sidecar and p == Path(args.sidecar):
             continue
         embedded = stamp_file(p, text)
-        files[str(p)] = {"sha256": _sha256(p), "provenance_embedded": embedded}
+        files[str(p)] = {"sha256": file_sha256(p), "provenance_embedded": embedded}
         how = "embedded" if embedded else "sidecar only" if args.sidecar else "not embedded"
         print(f"provenance: {p} ({how})")
     if args.sidecar:
