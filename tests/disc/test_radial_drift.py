@@ -7,11 +7,10 @@ Takeuchi & Lin (2002) computed from the run's own gas at that radius: v_R,d = (v
 the gas's mean v_R; time means over 11 snapshots (the particle noise of one snapshot is ~10 % of the drift).
 
 Issue 21's check, literally: where 0.1 < St_mid < 3 and the gas is resolved (median h/H < 1), every radius
-within 10 % of TL at the midplane Stokes number (xfail, printing its values). Measured 2026-12-21 at 11f0595:
-1 mm within 10 % at 58-180 au except 68 and 80 au (1.104, 1.112), then 1.388 and 2.345 at 212 and 250 au;
-1 cm has only one resolved radius with St < 3 (58 au) in this disc. Two things the literal check leaves out:
-(1) TL is the terminal drift, reached a few stopping times after injection at the gas velocity: at 212 and
-250 au 1 mm grains (St 1.7-2.4) have had 1.2 and 0.6 stopping times at the window's start; (2) the column
+within 10 % of TL at the midplane Stokes number (xfail, printing its values; the measured values are in
+docs/physics.md and the xfail's reason). Two things the literal check leaves out:
+(1) TL is the terminal drift, reached a few stopping times after injection at the gas velocity, which the
+outermost grains (St ~ 2) have not had when the window opens; (2) the column
 mean is over grains above the midplane too, whose St is larger by rho_gas,mid / rho_gas(z): at St ~ 0.3 the
 drift grows ~ St, so the column drifts faster than its midplane. The check of what was meant: TL weighted
 by the dust's own vertical distribution (St(z) from the reduced rho_gas(R, z)), where the grains are relaxed
