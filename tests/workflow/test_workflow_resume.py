@@ -139,7 +139,7 @@ dust:
   dt_out: 250yr
   checkpoint_every: 1h
 physics:
-  dt_max: 0.02   # ~2.5 s of stepping: time for the signal to land mid-run on a loaded machine
+  dt_max: 0.005  # ~8 s of stepping after output 1: time for the signal to land mid-run on a loaded machine
 """
 
 
@@ -213,7 +213,7 @@ def test_sigterm_then_retry_resumes(workdir):
     cfg.write_text(SIGTERM_RUN.replace("checkpoint_every: 1h", "checkpoint_every: 20min"))
     dry = run_snakemake(workdir, TARGET, "-n", "--configfile", TINY, cfg).stdout
     assert "Nothing to be done" in dry, dry[-3000:]  # ...and changing it reruns nothing
-    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.02")
+    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.005")
     a = _state(workdir / TARGET)
     assert a.keys() == ref.keys()
     for k in a:
