@@ -412,7 +412,7 @@ def compute_densities(
     dvdx[i, 3 a + b] = d v_a / d x_b, from its own-species neighbours j: g M^-1 with g_ab = -sum_j m_j
     (v_i - v_j)_a (grad_i W_ij)_b and M_bc = -sum_j m_j (r_ij)_b (grad_i W_ij)_c, exact for a linear field on
     any arrangement (the usual g / (Omega_i rho_i) where M is near singular), for the drag reconstruction
-    (:func:`dustsph.drag.reconstruction_forcing`).
+    (:func:`dustsph.drag.pair_coefficients`).
 
     ``out``: four arrays of length N to write the results into at the targets (the other entries are left
     as they are); by default new arrays, zero at the other particles.

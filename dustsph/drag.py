@@ -31,7 +31,7 @@ density pass), (v_i* - v_j*).rhat = (v_i - v_j).rhat - s_ij, s_ij the van Leer M
 slopes rhat.(grad v_i) r_ij and rhat.(grad v_j) r_ij (:func:`reconstructed_slope`). Without it the pair drag
 damps the shear across the ~h between the two particles as relative motion: overdamped where h > c_s t_s
 (Laibe & Price 2012). The slopes are held over a kick, so the drag is the operator L below plus the forcing
-+c_ij s_ij rhat (:func:`reconstruction_forcing`), equal and opposite pair by pair (s_ji = s_ij).
++c_ij s_ij rhat (summed in :func:`pair_coefficients`), equal and opposite pair by pair (s_ji = s_ij).
 
 Implicit scheme: backward Euler of this pairwise operator with the other accelerations a in the forcing,
 (I + dt L) v1 = v0 + dt a. Without backreaction the gas velocities are given and each dust particle solves
@@ -196,20 +196,36 @@ def pair_coefficients(
     coef,
     regimes,
     trace,
-    own_norm=False,
+    own_norm,
+    dvdx,
+    limiter,
+    frec,
+    uncovered,
 ):
     """Drag coefficients c_ij for every CSR entry; regime counts (dust side) and trace(M_i) = sum_j c_ij.
 
     ``norm`` holds the kernel sums S_i (:func:`kernel_sums`) to normalise by, or [-1] for none. With
     ``own_norm`` (no backreaction only: each dust row is divided by its own S_i) the sums are computed here,
     in the same loop and order as :func:`kernel_sums` (bitwise the same coefficients, one pass fewer), and
-    written into ``norm`` at the dust targets."""
+    written into ``norm`` at the dust targets.
+
+    With ``limiter`` > 0 (:func:`reconstruction_code`) the same loop sums the forcing of the drag
+    reconstruction into ``frec``: the pair drag with reconstructed velocities, -c_ij ((v_i - v_j).rhat - s_ij)
+    rhat, is the operator L of the implicit scheme plus the forcing +c_ij s_ij rhat (evaluated once per step
+    and held over the kicks). s_ji = s_ij and m_i c_ij = m_j c_ji, so with backreaction the forcing is equal
+    and opposite pair by pair. ``uncovered``: the fraction of the target's drag pairs whose slopes differ in
+    sign, left uncorrected by the limiter (0 without pairs)."""
     inline = own_norm and not backreaction
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         si = species[i]
         tr = 0.0
         ssum = 0.0
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        npair = 0
+        nun = 0
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             coef[k] = 0.0
@@ -251,6 +267,15 @@ def pair_coefficients(
                 c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
             coef[k] = c
             tr += c
+            if limiter > 0 and c != 0.0:
+                sl, opposite = reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter)
+                npair += 1
+                if opposite and limiter == 1:
+                    nun += 1
+                f = c * sl / r
+                fx += f * dx
+                fy += f * dy
+                fz += f * dz
         if inline and si == DUST:
             norm[i] = ssum
             tr = 0.0
@@ -258,7 +283,16 @@ def pair_coefficients(
                 if coef[k] != 0.0:
                     coef[k] /= ssum
                     tr += coef[k]
+            if npair:
+                fx /= ssum
+                fy /= ssum
+                fz /= ssum
         trace[i] = tr
+        if limiter > 0:
+            frec[i, 0] = fx
+            frec[i, 1] = fy
+            frec[i, 2] = fz
+            uncovered[i] = nun / npair if npair else 0.0
 
 
 RECONSTRUCTIONS = {"none": 0, "mc": 1, "unlimited": 2}
@@ -312,42 +346,6 @@ def reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter):
 
 
 @nb.njit(cache=True, parallel=True)
-def reconstruction_forcing(targets, offs, nbr, pos, box, coef, dvdx, limiter, out, uncovered):
-    """The forcing of the drag reconstruction at each target: the pair drag with reconstructed velocities,
-    -c_ij ((v_i - v_j).rhat - s_ij) rhat, is the operator L of the implicit scheme plus the forcing
-    +c_ij s_ij rhat summed here (evaluated once per step and held over the kicks). s_ji = s_ij and m_i c_ij =
-    m_j c_ji, so with backreaction the forcing is equal and opposite pair by pair. ``uncovered``: the fraction
-    of the target's drag pairs whose slopes differ in sign, left uncorrected by the limiter (0 without
-    pairs)."""
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        npair = 0
-        nun = 0
-        for k in range(offs[t], offs[t + 1]):
-            c = coef[k]
-            if c == 0.0:
-                continue
-            j = nbr[k]
-            dx, dy, dz, r2 = separation(pos, i, j, box)
-            r = np.sqrt(r2)
-            s, opposite = reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter)
-            npair += 1
-            if opposite and limiter == 1:
-                nun += 1
-            f = c * s / r
-            fx += f * dx
-            fy += f * dy
-            fz += f * dz
-        out[i, 0] = fx
-        out[i, 1] = fy
-        out[i, 2] = fz
-        uncovered[i] = nun / npair if npair else 0.0
-
-
-@nb.njit(cache=True, parallel=True)
 def apply_operator(targets, offs, nbr, pos, box, coef, u, out):
     """out_i = (L u)_i = sum_j c_ij rhat rhat . (u_i - u_j)."""
     for t in nb.prange(targets.shape[0]):
@@ -377,7 +375,7 @@ def implicit_dust(
     """Backward-Euler drag for the ``targets`` (dust; for gas, whose rows hold no drag without backreaction,
     a plain kick) with given gas velocities, over nsub[t] substeps of tau[t] / nsub[t]. ``rows[t]`` is the
     target's row in the CSR lists. With ``recon`` the target's forcing includes the reconstruction forcing
-    ``frec`` (:func:`reconstruction_forcing`, fixed over the kick). During the kick a partner's velocity
+    ``frec`` (:func:`pair_coefficients`, fixed over the kick). During the kick a partner's velocity
     moves as
     vbase_j - shift[t] a_j + s a_j (s from 0 to tau[t]): vbase = vel, shift = 0 for a global step; with
     block steps vbase is the partners' predicted velocity at the current time and shift = tau for the

@@ -25,7 +25,6 @@ from .drag import (
     lambda_rho_code,
     pair_coefficients,
     reconstruction_code,
-    reconstruction_forcing,
 )
 from .eos import eos_code, sound_speed_at
 from .errors import SimulationError
@@ -35,6 +34,8 @@ from .neighbours import spatial_order
 from .particles import GAS
 
 _NO_GRADIENTS = np.zeros((1, 9))  # the velocity gradients argument where the beta term is not reconstructed
+_NO_FORCING = np.zeros((1, 3))  # the reconstruction forcing's arguments where the drag is not reconstructed
+_NO_UNCOVERED = np.zeros(1)
 
 
 @dataclass(frozen=True)
@@ -295,6 +296,9 @@ def _drag_coefficients(sim, vpred, targets) -> None:
     if not sim.has_drag:
         return
     sim.coef = np.empty(len(sim.nbr))  # pair_coefficients writes every entry
+    if c.recon > 0 and (s.drag_recon is None or len(s.drag_recon) != p.n):
+        s.drag_recon = np.zeros((p.n, 3))  # the reconstruction forcing, summed by pair_coefficients
+        s.drag_uncovered = np.zeros(p.n)
     regimes = np.zeros((len(targets), len(REGIME_NAMES)), np.int64)
     norm = np.full(1, -1.0)
     if ph.drag_normalise:
@@ -340,26 +344,13 @@ def _drag_coefficients(sim, vpred, targets) -> None:
         regimes,
         s.trace,
         bool(ph.drag_normalise) and not ph.backreaction,
+        s.dvdx if c.recon > 0 else _NO_GRADIENTS,
+        c.recon,
+        s.drag_recon if c.recon > 0 else _NO_FORCING,
+        s.drag_uncovered if c.recon > 0 else _NO_UNCOVERED,
     )
     sim.last_regimes = _column_sums(regimes)
     sim.regime_counts += sim.last_regimes
-    if c.recon > 0:
-        n = p.n
-        if s.drag_recon is None or len(s.drag_recon) != n:
-            s.drag_recon = np.zeros((n, 3))
-            s.drag_uncovered = np.zeros(n)
-        reconstruction_forcing(
-            targets,
-            sim.offs,
-            sim.nbr,
-            p.pos,
-            c.box,
-            sim.coef,
-            s.dvdx,
-            c.recon,
-            s.drag_recon,
-            s.drag_uncovered,
-        )
     if ph.drag_scheme == "explicit":
         lv = np.zeros((p.n, 3))
         apply_operator(targets, sim.offs, sim.nbr, p.pos, c.box, sim.coef, vpred, lv)

@@ -1,4 +1,4 @@
-"""The velocity reconstruction of the pair drag (Price & Laibe 2020; dustsph.drag.reconstruction_forcing):
+"""The velocity reconstruction of the pair drag (Price & Laibe 2020; dustsph.drag.pair_coefficients):
 the velocity gradients of both fluids are exact for a linear field (lattice or not), the reconstructed drag of
 a pair in one linear velocity field vanishes (shear is not damped as relative motion), the forcing matches an
 O(N^2) numpy evaluation on a random cloud, it is equal and opposite pair by pair (momentum to round-off with
