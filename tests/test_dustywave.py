@@ -59,13 +59,36 @@ def test_dustywave_64_per_wavelength(K, tol):
     assert eg < tol and ed < tol, (eg, ed)
 
 
+SPECIES = ("h_from=species", "hfact=1.03")  # h per species at the set-up's h (h/dx = 1.03 per fluid)
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="h per species: the K = 0.01 gas error is 0.46 % at 64/lambda")
+@pytest.mark.xfail(
+    strict=True,
+    reason="h per species: the K = 0.01 gas error is 0.46 % at 64/lambda, SPH's own sound-wave error "
+    "(test_dustywave_weak_drag_h_per_species_is_the_sph_sound_wave)",
+)
 def test_dustywave_weak_drag_h_per_species():
-    """The nearly free sound wave (K = 0.01) with h per species at the same h (hfact 1.03): about ten times
-    the error of h from both fluids (issue 26; the numbers in benchmarks/README.md)."""
-    eg, ed = _l1(0.01, 64, extra=("h_from=species", "hfact=1.03"))
+    """The nearly free sound wave (K = 0.01) with h per species at the same h (hfact 1.03), held to the 0.1 %
+    of h from both fluids: about ten times that (issue 26; the numbers in benchmarks/README.md)."""
+    eg, ed = _l1(0.01, 64, extra=SPECIES)
     assert eg < 0.001 and ed < 0.001, (eg, ed)
+
+
+@pytest.mark.slow
+def test_dustywave_weak_drag_h_per_species_is_the_sph_sound_wave():
+    """With h per species the gas error of the K = 0.01 wave is that of SPH's own sound wave on this lattice:
+    the same within 10 % with the dust decoupled (K = 1e-6: the gas feels nothing of the dust, neither drag
+    nor, with h per species, its h), and below 1 %; the dust's error is that of h from both fluids. (h from
+    both fluids gives 0.05 % with the dust decoupled too: the gas's h then follows the dust lattice as well;
+    docs/physics.md, h per species.)"""
+    e64, d64 = _l1(0.01, 64, extra=SPECIES)
+    e64_free = _l1(1e-6, 64, extra=SPECIES)[0]
+    d64_all = _l1(0.01, 64)[1]
+    print(f"gas L1 at 64/lambda, h per species: K = 0.01 {100 * e64:.4f} %, K = 1e-6 {100 * e64_free:.4f} %")
+    assert abs(e64 / e64_free - 1) < 0.10, (e64, e64_free)
+    assert e64 < 0.01, e64
+    assert abs(d64 / d64_all - 1) < 0.10, (d64, d64_all)
 
 
 @pytest.mark.slow

@@ -37,7 +37,8 @@ class Params(Table):
 # fluid): on the displaced lattice the M4 pressure force is off by 3-30 % depending on h/dx, M6 by < 1 %
 # (tests/test_kernel.py); gas L1 error after one period at 64/lambda, K = 1: M4 hfact 1.2: 42 %, M6: 0.2 %.
 # With h per species (the disc's default) at the same h (hfact 1.03) the nearly free sound wave of K = 0.01
-# is ten times worse (benchmarks/README.md; a slow xfail in tests/test_dustywave.py).
+# is ten times worse: SPH's own error for the gas wave on this lattice, the same with the dust decoupled
+# (docs/physics.md, Smoothing length; tests/test_dustywave.py).
 PHYSICS = {
     "eos": "isothermal",
     "drag_mode": "constant-K",
