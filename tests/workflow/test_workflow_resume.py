@@ -131,16 +131,26 @@ def test_kill_and_resume(workdir):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
-# many block-step cycles per output (dt_max), so that SIGTERM lands between outputs and writes a checkpoint
-SIGTERM_RUN = """
+# many block-step cycles per output (dt_max), so that SIGTERM lands between outputs and writes a checkpoint:
+# ~8 s of stepping after output 1, time for the signal to land mid-run on a loaded machine
+SIGTERM_DT_MAX = "0.005"
+SIGTERM_RUN = f"""
 dust:
   sizes: [1mm]
   duration: 1000yr
   dt_out: 250yr
   checkpoint_every: 1h
 physics:
-  dt_max: 0.005  # ~8 s of stepping after output 1: time for the signal to land mid-run on a loaded machine
+  dt_max: {SIGTERM_DT_MAX}
 """
+
+
+def wait_into_interval(snaps) -> None:
+    """Sleep a quarter of the time between the first two snapshots (0.2-5 s), so that a signal sent next lands
+    between outputs 1 and 2, not at output 1 (where the run stops without a checkpoint: its state is in that
+    snapshot)."""
+    gap = snaps[1].stat().st_mtime - snaps[0].stat().st_mtime
+    time.sleep(min(max(0.25 * gap, 0.2), 5.0))
 
 
 def _dustsph_run(pid: int):
@@ -194,6 +204,7 @@ def test_sigterm_then_retry_resumes(workdir):
                 break
             time.sleep(0.02)
         assert job is not None and proc.poll() is None, "the dust run ended before it could be stopped"
+        wait_into_interval(snaps)
         job.send_signal(signal.SIGTERM)
         out = proc.communicate(timeout=600)[0]
     finally:
@@ -213,7 +224,9 @@ def test_sigterm_then_retry_resumes(workdir):
     cfg.write_text(SIGTERM_RUN.replace("checkpoint_every: 1h", "checkpoint_every: 20min"))
     dry = run_snakemake(workdir, TARGET, "-n", "--configfile", TINY, cfg).stdout
     assert "Nothing to be done" in dry, dry[-3000:]  # ...and changing it reruns nothing
-    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.005")
+    ref = reference_state(
+        workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", f"dt_max={SIGTERM_DT_MAX}"
+    )
     a = _state(workdir / TARGET)
     assert a.keys() == ref.keys()
     for k in a:

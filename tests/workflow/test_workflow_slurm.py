@@ -25,7 +25,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_workflow_resume import SIGTERM_RUN, TARGET, _kill_tree, _state, reference_state
+from test_workflow_resume import (
+    SIGTERM_DT_MAX,
+    SIGTERM_RUN,
+    TARGET,
+    _kill_tree,
+    _state,
+    reference_state,
+    wait_into_interval,
+)
 from workflow_helpers import REPO, TINY, job_counts, run_snakemake, snakemake_cmd
 
 CONF = Path("/etc/slurm/slurm.conf")
@@ -279,6 +287,7 @@ def test_slurm_sigterm_and_retry_resume(slurm_cluster, workdir):
                 break
             time.sleep(0.05)
         assert jobid and proc.poll() is None, "the dust job ended before it could be signalled"
+        wait_into_interval(snaps)
         subprocess.run(["scancel", "--signal=TERM", jobid], check=True, timeout=30)
         out = proc.communicate(timeout=900)[0]
     finally:
@@ -295,7 +304,9 @@ def test_slurm_sigterm_and_retry_resume(slurm_cluster, workdir):
     runlog = (rundir / "run.log").read_text()
     assert "SIGTERM: stopped at t=" in runlog and "restart in checkpoint.h5" in runlog, runlog[-3000:]
     assert "resuming from checkpoint.h5" in runlog
-    ref = reference_state(workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", "dt_max=0.02")
+    ref = reference_state(
+        workdir, "results/dust/1mm/ic.h5", "1000yr", "250yr", "--set", f"dt_max={SIGTERM_DT_MAX}"
+    )
     a = _state(workdir / TARGET)
     assert a.keys() == ref.keys()
     for k in a:
