@@ -71,12 +71,10 @@ def _settling_sample(sim):
         pytest.param(
             "1mm",
             marks=pytest.mark.xfail(
-                reason="measured 2026-12-16 (beta = 1 switched): slope 1.376 over 39 424 grains (plain v_z "
-                "1.215); but the same grains as isolated particles (z'' = -Omega^2 z - z' / t_s from their "
-                "injected state, test_vz_where_strong_drag_holds) give 1.636: 62 % of the fit's weight sits "
-                "at 1 < mu < 2, where the vertical motion is underdamped (Omega t_s > 1/2: no terminal "
-                "velocity, the grains overshoot) and Garaud's -z/mu does not apply 400 yr after injection. "
-                "There the simulation gives 1.696 and the isolated grains 1.900",
+                reason="over all of mu > 1 the 1 mm slope is 2.05 (2026-12-21; the same grains as isolated "
+                "particles, test_vz_where_strong_drag_holds: 1.85): 30 % of the grains sit at 1 < mu < 2, "
+                "where the vertical motion is underdamped (Omega t_s > 1/2: no terminal velocity, the grains "
+                "overshoot) and Garaud's -z/mu does not apply 400 yr after injection (there 2.20 and 2.17)",
                 strict=False,
             ),
         ),
@@ -108,12 +106,8 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
     (disc_states.single_grain_vertical). Where those have mu >= MU_STRONG, their own slope against -z/mu is
     within 15 % of one (checked: it makes the region), and there the simulated grains must give a slope within
     25 % of one. The isolated grains' slope over all of mu > 1 and per bin is printed beside the simulation's.
-    Measured 2026-12-16 (simulation / isolated grains, each binned by its own mu): 1 mm: mu > 1 1.376 / 1.636,
-    mu >= 5 0.831 (13 506 grains) / 1.026; per mu 1-2 1.696 / 1.900, 2-3 0.915 / 1.764, 3-5 0.798 / 1.158,
-    5-10 0.782 / 1.032, > 10 1.139 / 1.007. 100 um: mu > 1 0.796 / 1.039, mu >= 5 1.012 (48 167) / 1.069. The
-    1 mm grains fall slower than the isolated ones at 2 < mu < 10, where c_s t_s = H / mu < h, the regime in
-    which two-fluid SPH is known to overdamp the drag (docs/physics.md, Drag); that this is the cause is not
-    shown."""
+    Issue 21's check: above mu = 2, every bin of >= 500 grains within 15 % of the isolated grains. The numbers
+    measured, before and after the drag reconstruction: docs/physics.md (Diagnostics, Garaud's settling)."""
     duration = units.yr_to_code(400.0)
     _, sim = dust_run(relaxed_hires, "hires", grain, duration)
     d, om, mu, x, y = _settling_sample(sim)
