@@ -8,13 +8,10 @@ evolved.
   least-squares slope through the origin within 25 % of one. Garaud's velocity is the dust's in a gas at rest;
   the relaxed SPH gas still breathes vertically at a few per cent of c_s (v_z,gas ~ z), which the coupled
   grains share, so the fit is to the dust velocity relative to the gas at the grain (SPH-interpolated); the
-  plain dust v_z slope is printed too. Measured with the disc's beta = 1 behind Balsara's switch: 100 um 0.796
-  (58 307 grains, 20-250 au; plain 0.843; gas rms v_z there 0.12 c_s); 1 mm 1.376 (39 424 grains, 20-195 au;
-  plain 1.215; xfail, see its reason). With BF05's beta = 0: 1 mm 0.940, 100 um 0.769. Because the 1 mm
-  grains at 1 < mu < 2 are underdamped, not in the strong-drag limit, a second check compares with the same
-  grains as isolated particles and applies Garaud's formula only where those follow it (mu >= 5).
-  Rerun 2026-12-17 with the carried grains (drag_attach = 0.1; dustsph.attach): 100 um 0.794 (58 245 grains;
-  plain 0.847); 1 mm 1.381 (isolated 1.644); mu >= 5: 1 mm 0.879 (isolated 1.025), 100 um 0.928 (1.068).
+  plain dust v_z slope is printed too. Because the 1 mm grains at 1 < mu < 2 are underdamped, not in the
+  strong-drag limit, a second check compares with the same grains as isolated particles and applies Garaud's
+  formula only where those follow it (mu >= 5), and issue 21's per bin of mu. The values measured over time:
+  docs/physics.md (Diagnostics, Garaud's settling).
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
@@ -138,11 +135,8 @@ def test_vz_where_strong_drag_holds(relaxed_hires, grain):
 
 
 def test_10m_grains_stay_where_injected(relaxed_bf05):
-    """Measured (R_in = 0.5 au, beta = 1 switched): median |dR|/R 0.0183 (90th percentile 0.067), 1 of 22 266
-    grains lost. The median is set by the epicycles the grains inherit from the velocity noise of the gas
-    particles they were put on (sigma_R ~ 0.3-0.4 c_s ~ 0.02 v_K at H/R = 0.05), not by drag; with BF05's
-    beta = 0 (sigma_R ~ 0.6 c_s, R_in = 5 au) it was 0.0299. Rerun 2026-12-18 (2b1196e, one thread): median
-    0.0182, 90th percentile 0.0671, 0 of 22 267 lost."""
+    """The grains stay where they were injected: median |Delta R| / R < 3 % (the values measured:
+    docs/physics.md, Diagnostics)."""
     initial, sim = dust_run(relaxed_bf05, "bf05", "10m", 8 * ORBIT)
     d0 = initial.species == DUST
     R0 = dict(zip(initial.ids[d0].tolist(), np.hypot(initial.pos[d0, 0], initial.pos[d0, 1]).tolist()))
@@ -163,11 +157,7 @@ def test_10m_grains_stay_where_injected(relaxed_bf05):
 
 def test_1um_dust_follows_the_gas(relaxed_thick):
     """Dust-to-gas ratio within 20 % of 0.01 in every resolved cell (h < H; 37-250 au, |z| < 2 H) after 8
-    orbits. Measured (N_gas = 25 000, R_in = 0.5 au, 2026-12-17): 34 cells, 0.950-1.053 x 0.01, with 19 764 of
-    the 20 238 grains carried by gas particles (t_s << dt, dustsph.attach). Before the carried grains, with
-    the pair drag alone: 1.09-1.44 x 0.01 within 0.5 H of the midplane (the grains fell through the gas in
-    every drift; docs/physics.md, Drag). Rerun 2026-12-18 (2b1196e, one thread): 34 cells, largest
-    |eps / 0.01 - 1| 0.067."""
+    orbits (the values measured: docs/physics.md, Diagnostics)."""
     _, sim = dust_run(relaxed_thick, "thick", "1um", 8 * ORBIT)
     p = sim.p
     R, om = _omega(sim, p.pos)
