@@ -100,19 +100,23 @@ def radius_au(pos):
     return units.code_to_au(np.hypot(pos[:, 0], pos[:, 1]))
 
 
+def _pairs(sim, rows):
+    """(i, j, k, a) of every pair in the neighbour lists of ``rows`` (from the Simulation's last full
+    evaluation): the particles, the list entry k and the index a of the row in ``rows``."""
+    offs = sim.offs
+    counts = offs[rows + 1] - offs[rows]
+    first = np.repeat(offs[rows] - np.concatenate(([0], np.cumsum(counts)[:-1])), counts)
+    k = first + np.arange(counts.sum())
+    return np.repeat(rows, counts), sim.nbr[k], k, np.repeat(np.arange(len(rows)), counts)
+
+
 def gas_velocity_at(sim, rows):
     """SPH interpolation sum_b m_b v_b W(r_ab, h_a) / sum_b m_b W(r_ab, h_a) over the gas neighbours b of
     each particle a in ``rows`` (M4 kernel; from the lists of the Simulation's last full evaluation)."""
     p = sim.p
-    offs, nbr = sim.offs, sim.nbr
-    counts = offs[rows + 1] - offs[rows]
-    first = np.repeat(offs[rows] - np.concatenate(([0], np.cumsum(counts)[:-1])), counts)
-    k = first + np.arange(counts.sum())
-    i = np.repeat(rows, counts)
-    j = nbr[k]
+    i, j, _, a = _pairs(sim, rows)
     q = np.linalg.norm(p.pos[i] - p.pos[j], axis=1) / p.h[i]
     w = _w_np(q, 0) * p.mass[j] * (p.species[j] == GAS)
-    a = np.repeat(np.arange(len(rows)), counts)
     wsum = np.bincount(a, w, len(rows))
     return np.stack([np.bincount(a, w * p.vel[j, c], len(rows)) for c in range(3)], axis=1) / wsum[:, None]
 
@@ -139,3 +143,16 @@ def single_grain_vertical(start, ids, duration, n_steps=4000):
     z, v = settling_grain_stiff(z0, p.vel[d, 2], duration, ts0, H, om, n_steps)
     mu = 1.0 / (om * ts0 * np.exp(np.clip(0.5 * (z / H) ** 2, None, 700.0)))
     return z, v, mu, om
+
+
+def drag_rate_z(sim, rows):
+    """The vertical drag rate the code applies to each particle of ``rows``: sum_j c_ij (z_ij / r_ij)^2
+    over its pairs (dustsph.drag; from the coefficients of the Simulation's last full evaluation), so that
+    its terminal velocity relative to the gas is -Omega^2 z / rate. It differs from 1 / t_s with the gas
+    density at the grain where the gas density varies across the drag kernel: the pairs use the gas
+    particles' own densities (docs/physics.md, Garaud's settling)."""
+    i, j, k, a = _pairs(sim, rows)
+    sep = sim.p.pos[i] - sim.p.pos[j]
+    r2 = np.sum(sep * sep, axis=1)
+    w = np.divide(sim.coef[k] * sep[:, 2] ** 2, r2, out=np.zeros(len(k)), where=r2 > 0)
+    return np.bincount(a, w, len(rows))
