@@ -347,9 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_bench)
 
     from . import interop, reference, summary
-    from .analysis import commands
+    from .analysis import commands, findings
 
     commands.register(sub)  # reduce, plot
+    findings.register(sub)  # findings
     summary.register(sub)  # summary
     interop.register(sub)  # export
     reference.register(sub)  # reference
