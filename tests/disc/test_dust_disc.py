@@ -10,8 +10,10 @@ evolved.
   grains share, so the fit is to the dust velocity relative to the gas at the grain (SPH-interpolated); the
   plain dust v_z slope is printed too. Because the 1 mm grains at 1 < mu < 2 are underdamped, not in the
   strong-drag limit, a second check compares with the same grains as isolated particles and applies Garaud's
-  formula only where those follow it (mu >= 5), and issue 21's per bin of mu. The values measured over time:
-  docs/physics.md (Diagnostics, Garaud's settling).
+  formula only where those follow it (mu >= 5), and issue 21's per bin of mu, against the terminal velocity of
+  the drag the code applies (and, literally, against -z/mu: an xfail for 1 mm above mu = 10, where the drag's
+  gas density is 0.77 of that at the grain). The values measured over time: docs/physics.md (Diagnostics,
+  Garaud's settling).
 - 10 m, 8 orbits: the grains stay close to where they were injected (median |Delta R| / R < 3 %), on BF05's
   H/R = 0.05 disc (see conftest.py for why not H/R = 0.1).
 - 1 um, 8 orbits: the dust follows the gas: dust-to-gas mass ratio within 20 % of 0.01 in every cell of
