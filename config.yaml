@@ -36,8 +36,8 @@ dust:
   sizes: [1um, 10um, 100um, 1mm, 1cm, 10cm, 1m, 10m]
   dust_fraction: 0.01    # dust / total mass (BF05: 1 %)
   grain_density_gcc: 1.0 # g/cm^3
-  duration: 8orbits      # after injection (BF05: 8 orbits)
-  dt_out: 200yr          # every snapshot is reduced (Fig. 5: all times; Fig. 6: 400 yr after injection)
+  duration: 6orbits      # after injection (BF05: 8 orbits; 6 keep the study within 20 min on 2 cores)
+  dt_out: 400yr          # every snapshot is reduced (Fig. 5: all times; Fig. 6: 400 yr after injection)
   drag: implicit
   backreaction: false
   resources: {threads: 1, mem_mb: 2000, runtime: 60}   # two runs side by side on 2 cores
