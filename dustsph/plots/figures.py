@@ -24,6 +24,7 @@ import math
 from pathlib import Path
 
 import matplotlib as mpl
+import matplotlib.ticker as mticker
 import numpy as np
 import xarray as xr
 from matplotlib.colors import BoundaryNorm, LogNorm, Normalize
@@ -106,6 +107,19 @@ def _params_note(study) -> str:
 
 def _tsi(ds_t) -> float:
     return float(ds_t["time_since_injection_yr"].values)
+
+
+def _log_radius_axis(ax):
+    """A logarithmic R axis labelled in plain numbers at 1, 2, 3 and 5 x 10^k (matplotlib's default writes
+    every minor tick of a short log axis as 3x10^1, 4x10^1, ..., and they overlap)."""
+    ax.set_xscale("log")
+
+    def label(v, _pos):
+        lead = v / 10 ** math.floor(math.log10(v) + 1e-9) if v > 0 else 0
+        return f"{v:g}" if round(lead) in (1, 2, 3, 5) and abs(lead - round(lead)) < 1e-6 else ""
+
+    ax.xaxis.set_major_formatter(mticker.FuncFormatter(label))
+    ax.xaxis.set_minor_formatter(mticker.FuncFormatter(label))
 
 
 def _density_norm(arrays, decades=6.0):
@@ -337,7 +351,7 @@ def fig3_mu_contours(datasets, out, levels=None):
                 txt += ", never reached"
             handles.append(Line2D([], [], color=c, lw=1.4, label=txt))
         if present:
-            ax.set_xscale("log")
+            _log_radius_axis(ax)
             allmask = np.logical_or.reduce(masks) if masks else np.zeros((1, 1), bool)
             zl = _zlim_where(z, allmask, zfloor)
             ax.set_ylim(-zl, zl)
@@ -390,7 +404,7 @@ def fig4_dust_to_gas(datasets, out, sizes=None):
         )
         allv = allv[np.isfinite(allv) & (allv > 0)]
         for ax in (ax1, ax2):
-            ax.set_xscale("log")
+            _log_radius_axis(ax)
             ax.set_yscale("log")
             if allv.size:
                 ax.set_ylim(max(float(allv.min()), 1e-4 * float(allv.max())) / 1.5, 1.5 * float(allv.max()))
@@ -498,7 +512,7 @@ def fig6_vz_contours(datasets, out, sizes=FIG6_SIZES, time_since_injection_yr: f
                     )
                 if (mu >= 1).any() and (mu < 1).any():
                     ax.contour(R, z, mu.T, levels=[1.0], colors="k", linewidths=0.7, linestyles="--")
-                ax.set_xscale("log")
+                _log_radius_axis(ax)
                 ax.set_ylim(-zl, zl)
                 ax.set_title(f"{pretty_size(label)}, {name}, {_tsi(e):.0f} yr after injection", fontsize=8)
                 ax.set_xlabel("R [au]")
