@@ -1,8 +1,8 @@
 # The default dustsph study: BF05's eight grain sizes on a disc that is resolved (h < H) outside ~70 au, at a
-# scale a 2-core machine finishes in well under an hour (`snakemake --cores 2`; measured time in README.md).
+# scale a 2-core machine finishes within 20 minutes (`snakemake --cores 2`; measured time in README.md).
 # Compared with BF05 (workflow/presets/paper-lowres.yaml) it has 15 000 gas particles instead of ~25 000 and an
 # inner radius of 30 au instead of 0.5 au (the innermost orbits set the cost, and every particle lies where the
-# figures look), with BF05's times: 8 orbits (at 100 au) of gas relaxation, then 8 orbits with dust.
+# figures look), BF05's 8 orbits (at 100 au) of gas relaxation, then 6 orbits with dust instead of 8.
 # Every key, its unit, range and default: workflow/schemas/config.schema.yaml. Unknown keys are errors.
 
 results: results
