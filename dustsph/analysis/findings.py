@@ -13,7 +13,9 @@ reduction and every reference set keeps (dustsph.reference: the radial profiles 
 - H_dust/H_gas at the vertical-profile radius at the first, the Fig. 6 and the last time (Fig. 5's settling);
 - the slope of the dust v_z against Garaud's -z/mu at the Fig. 6 time, weighted by the dust density, over
   the cells of ``band_au`` where mu >= ``mu_strong`` (Fig. 6);
-- the peak midplane gas density and its radius.
+- the peak midplane gas density and its radius;
+- at Fig. 7's radii, the midplane Stokes number and the column-mean dust v_R at the end over Takeuchi & Lin's
+  drift from the run's own gas (``vR_dust_TL``).
 
 A comparison with BF05 point by point quotes them from a reference set; the command regenerates them.
 """
@@ -25,7 +27,7 @@ import sys
 
 import numpy as np
 
-from ..plots.figures import FIG6_TIME_YR
+from ..plots.figures import FIG6_TIME_YR, FIG7_RADII_AU
 
 __all__ = ["findings", "markdown_table", "register"]
 
@@ -51,6 +53,8 @@ COLUMNS = {
     "fig6_slope": ("Fig. 6 slope", "{:.3f}"),
     "peak_rho_gas_mid_end": ("peak rho_g [g/cm3]", "{:.3g}"),
     "peak_rho_gas_mid_R_au": ("at [au]", "{:.2f}"),
+    **{f"stokes_{r:g}au": (f"St {r:g} au", "{:.3g}") for r in FIG7_RADII_AU},
+    **{f"drift_over_TL_{r:g}au": (f"v_R/TL {r:g} au", "{:.2f}") for r in FIG7_RADII_AU},
 }
 
 
@@ -125,6 +129,14 @@ def findings(ds, outer_au: float = 150.0, band_au=(50.0, 250.0), mu_strong: floa
     k = int(np.nanargmax(rho))
     out["peak_rho_gas_mid_end"], out["peak_rho_gas_mid_R_au"] = float(rho[k]), float(R[k])
     out["peak_rho_gas_mid_start"] = float(np.nanmax(ds["rho_gas_mid"].values[first]))
+    for r in FIG7_RADII_AU:
+        st, v, tl = (ds[var].values[last] for var in ("stokes_mid", "vR_dust_mean", "vR_dust_TL"))
+        ok = np.isfinite(st) & np.isfinite(v) & np.isfinite(tl)
+        inside = ok.sum() >= 2 and R[ok].min() <= r <= R[ok].max()
+        out[f"stokes_{r:g}au"] = float(np.interp(r, R[ok], st[ok])) if inside else np.nan
+        out[f"drift_over_TL_{r:g}au"] = (
+            float(np.interp(r, R[ok], v[ok]) / np.interp(r, R[ok], tl[ok])) if inside else np.nan
+        )
     return out
 
 
@@ -143,6 +155,7 @@ def markdown_table(rows: list[dict]) -> str:
 NEEDED = (
     "sigma_dust", "sigma_ratio", "epsilon_mid", "stokes_mid", "H_dust", "H_gas", "mass_dust",
     "accreted_mass_dust", "rho_gas_mid", "rho_dust", "vz_dust", "vz_garaud", "mu", "time_since_injection_yr",
+    "vR_dust_mean", "vR_dust_TL",
 )  # fmt: skip
 
 

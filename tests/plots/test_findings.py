@@ -46,6 +46,13 @@ def test_findings_recover_the_made_up_migration_and_settling(tiny_study):
     ds["vz_dust"] = xr.where(strong, 2.0 * vg, -100.0 * vg)
     slope = findings(ds)["fig6_slope"]
     assert abs(slope - 2.0) < 1e-9, slope
+    # Fig. 7: the column-mean v_R over Takeuchi & Lin's at its radii (the end state), here made half of it
+    ds = data["1mm"].copy(deep=True)
+    ds["vR_dust_mean"] = 0.5 * ds["vR_dust_TL"]
+    got = findings(ds)
+    for r in (30, 100, 200):
+        assert abs(got[f"drift_over_TL_{r}au"] - 0.5) < 1e-9, (r, got[f"drift_over_TL_{r}au"])
+        assert got[f"stokes_{r}au"] > 0
     table = markdown_table(list(rows.values()))
     assert table.count("\n") == len(rows) + 1 and "| 1cm |" in table
 
