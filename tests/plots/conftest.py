@@ -52,3 +52,10 @@ def build_tiny_study(root: Path, n: int = 2048) -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def tiny_study(tmp_path_factory):
     return build_tiny_study(tmp_path_factory.mktemp("tiny_study"))
+
+
+@pytest.fixture(scope="session")
+def tiny_study_steps():
+    """TINY_STUDY (what the tiny study's dust was made to do), for tests that check it is read back; a fixture
+    because another directory's conftest module may be the one ``import conftest`` finds."""
+    return TINY_STUDY

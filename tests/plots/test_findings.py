@@ -1,6 +1,6 @@
 """`dustsph findings` (issue 24's comparison): the numbers it reads back from the tiny study, whose dust was
-made up with known migration and settling (conftest.TINY_STUDY: radii times `shrink`, heights times `settle`,
-v_z = -z Omega / 3)."""
+made up with known migration and settling (tests/plots/conftest.py, TINY_STUDY: radii times `shrink`, heights
+times `settle`, v_z = -z Omega / 3)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ import subprocess
 import sys
 
 import xarray as xr
-from conftest import TINY_STUDY
 
 from dustsph.analysis.findings import findings, markdown_table
 from dustsph.analysis.netcdf import read_netcdf
@@ -17,10 +16,10 @@ from dustsph.analysis.netcdf import read_netcdf
 FLARE = 1.125  # H ~ R^1.125 in the made-up disc (analysis/conftest.make_disc_snapshot)
 
 
-def test_findings_recover_the_made_up_migration_and_settling(tiny_study):
+def test_findings_recover_the_made_up_migration_and_settling(tiny_study, tiny_study_steps):
     data = {size: read_netcdf(path) for size, path in tiny_study.items()}
     rows = {size: findings(ds) for size, ds in data.items()}
-    for size, steps in TINY_STUDY.items():
+    for size, steps in tiny_study_steps.items():
         r = rows[size]
         _, settle, shrink = steps[-1]
         print(size, {k: f"{v:.4g}" if isinstance(v, float) else v for k, v in r.items()})
