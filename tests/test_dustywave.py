@@ -130,3 +130,14 @@ def test_reconstructed_implicit_drag_first_order():
 def test_dustywave_strong_drag_converges():
     errs = [sum(_l1(100.0, nx)) for nx in (32, 64, 128)]
     assert errs[0] > errs[1] > errs[2], errs
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=False,
+    reason="issue 21's literal 'K = 1 no worse than today (0.18 %)': the gas L1 is 0.224 % with the "
+    "reconstruction against 0.179 % without it (2026-12-22), while the dust's drops from 0.0264 to 0.0176 %",
+)
+def test_dustywave_k1_gas_no_worse_than_without_reconstruction_literal():
+    eg, ed = _l1(1.0, 64)
+    assert eg <= 0.0018, eg
