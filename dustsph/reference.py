@@ -7,12 +7,18 @@
   nearest :data:`~dustsph.plots.figures.FIG6_TIME_YR` after injection, the last) and are NaN elsewhere; the
   radial profiles, vertical profiles and masses are kept at every time (Fig. 5 reads every time);
 - ``figures/*.png``: drawn by ``dustsph plot`` from those files (so the set redraws itself);
-- ``summary/run_summary.txt`` and ``.json``, ``config/study.yaml``: copied from the study;
+- ``summary/run_summary.txt`` and ``.json``, ``config/study.yaml``: copied from the study; ``summary/runs/``:
+  the summary of each grain size (the workflow's ``summarise_run``), where the study has them;
+- ``gas/relaxed.h5``: the relaxed gas disc every dust run started from, where the study has it (so that more
+  grain sizes can be run from the same disc);
 - ``provenance.json``: the code version, the regenerating command, the SHA-256 of the study's own reductions
-  and of every file of the set, and the times kept; ``README.md``: the same in words.
+  and of every file of the set, the times kept, and the grain sizes of the study that the set lacks (a
+  *partial* set, curated with ``partial=True``); ``README.md``: the same in words.
 
-:func:`check` verifies a set (every file present, hashes, readable netCDF, every figure). Both are the
-``dustsph reference`` sub-command.
+:func:`check` verifies a set (every file present, hashes, readable netCDF, every figure). :func:`seed` puts a
+partial set's relaxed gas, reductions and per-size summaries back into a results folder, so that the workflow
+runs only the grain sizes the set lacks (a study longer than one machine's session, completed in pieces). All
+three are the ``dustsph reference`` sub-command.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import numpy as np
 
 from .atomic import file_sha256 as _sha256
 
-__all__ = ["MAX_MB", "check", "curate", "kept_times"]
+__all__ = ["MAX_MB", "check", "curate", "kept_times", "seed"]
 
 MAX_MB = 30.0  # the size cap of a set in git
 FORMAT = 1  # provenance.json's layout
@@ -47,6 +53,27 @@ def _git_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() or None
+
+
+def _study_config(path: Path) -> dict:
+    import yaml
+
+    cfg = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{path}: not a study configuration (a YAML mapping)")
+    return cfg
+
+
+def _physics_of(cfg: dict) -> dict:
+    """The parts of a study configuration that change results: all but where it runs (resources,
+    checkpoints) and where it writes."""
+
+    def strip(d):
+        if not isinstance(d, dict):
+            return d
+        return {k: strip(v) for k, v in d.items() if k not in ("resources", "checkpoint_every", "results")}
+
+    return strip(cfg)
 
 
 def kept_times(ds) -> list[int]:
@@ -102,6 +129,7 @@ def _write_readme(out: Path, prov: dict) -> None:
         "- `figures/*.png`: `dustsph plot reduced/*.nc` (the set redraws them)",
         "- `summary/`: `dustsph summary` of the runs; `config/study.yaml`: the study's resolved "
         "configuration",
+        "- `gas/relaxed.h5` (where present): the relaxed gas every dust run started from",
         "- `provenance.json`: versions, the SHA-256 of the study's reductions and of every file here",
         "",
         "| grain size | output times | fields kept at (yr since injection) |",
@@ -110,6 +138,20 @@ def _write_readme(out: Path, prov: dict) -> None:
     for size, info in prov["reductions"].items():
         kept = ", ".join(f"{t:.0f}" for t in info["fields_kept_at_yr"])
         lines.append(f"| {size} | {info['n_times']} | {kept} |")
+    if prov.get("sizes_missing"):
+        lines += [
+            "",
+            f"**Partial set**: the study's grain sizes {', '.join(prov['sizes_missing'])} are not run "
+            "yet. To complete it: `dustsph reference --seed DIR RESULTS` (this folder, the study's results "
+            "folder) on a fresh clone, then the command above; the workflow runs only the missing sizes, "
+            "from `gas/relaxed.h5`.",
+        ]
+    if prov.get("carried"):
+        lines += [
+            "",
+            "Carried over from an earlier partial set (`dustsph reference --seed`): "
+            + "; ".join(f"{k}: {v}" for k, v in prov["carried"].items()),
+        ]
     (out / "README.md").write_text("\n".join(lines) + "\n")
 
 
@@ -121,13 +163,16 @@ def curate(
     name: str | None = None,
     command: str | None = None,
     max_mb: float = MAX_MB,
+    partial: bool = False,
 ) -> Path:
     """Build the reference set of the study in ``results`` (the workflow's results folder) in ``out``, from
     ``reductions`` (default: every ``results/reduce/*.nc``).
 
     The set is built in a temporary folder beside ``out`` and renamed over it at the end, so a failure leaves
     any earlier set untouched. Raises ValueError when the study is incomplete (no reductions, no summary, no
-    configuration) or the set exceeds ``max_mb``.
+    configuration, a grain size of the study's ``dust.sizes`` without its reduction) or the set exceeds
+    ``max_mb``. With ``partial`` the missing sizes are recorded instead (``sizes_missing``) and the summary
+    table is merged from ``summary/runs/*.json`` where the study's own is not written yet.
     """
     from .analysis.netcdf import read_netcdf
     from .plots.figures import FIGURES, draw_figures
@@ -143,9 +188,26 @@ def curate(
         results / "summary" / "run_summary.json",
         results / "config" / "study.yaml",
     ]
-    for f in needed:
+    if not needed[2].is_file():
+        raise ValueError(f"{needed[2]}: missing; run the whole study first")
+    from . import units
+
+    sizes = (_study_config(needed[2]).get("dust") or {}).get("sizes") or []
+    have = {round(float(read_netcdf(path).attrs["grain_size_cm"]), 12) for path in reductions}
+    missing = [str(s) for s in sizes if round(units.parse_length_cm(str(s)), 12) not in have]
+    if missing and not partial:
+        raise ValueError(
+            f"the study's grain sizes {', '.join(missing)} have no reduction among {len(reductions)} given; "
+            "run the whole study first (or curate a partial set with --partial)"
+        )
+    per_size = sorted((results / "summary" / "runs").glob("*.json"))
+    merge_summary = partial and per_size and not all(f.is_file() for f in needed[:2])
+    for f in needed[2:] if merge_summary else needed:
         if not f.is_file():
             raise ValueError(f"{f}: missing; run the whole study first")
+    relaxed = results / "gas" / "relaxed.h5"
+    carried_file = results / "config" / "seeded.json"
+    carried = json.loads(carried_file.read_text()) if carried_file.is_file() else None
     name = name or out.name
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
@@ -179,10 +241,25 @@ def curate(
             (tmp / "figures").mkdir()
             for fig, _ in FIGURES.values():
                 shutil.copy2(Path(figs) / f"{fig}.png", tmp / "figures" / f"{fig}.png")
-        for f in needed:
+        for f in needed[2:] if merge_summary else needed:
             dest = tmp / f.parent.name / f.name
             dest.parent.mkdir(exist_ok=True)
             shutil.copy2(f, dest)
+        if merge_summary:
+            from .atomic import atomic_write_text
+            from .summary import format_summary, run_summary
+
+            merged = run_summary(per_size)
+            (tmp / "summary").mkdir(exist_ok=True)
+            atomic_write_text(tmp / "summary" / "run_summary.txt", format_summary(merged) + "\n")
+            atomic_write_text(tmp / "summary" / "run_summary.json", json.dumps(merged, indent=2) + "\n")
+        if per_size:
+            (tmp / "summary" / "runs").mkdir(parents=True)
+            for f in per_size:
+                shutil.copy2(f, tmp / "summary" / "runs" / f.name)
+        if relaxed.is_file():
+            (tmp / "gas").mkdir()
+            shutil.copy2(relaxed, tmp / "gas" / relaxed.name)
         from . import __version__
 
         prov = {
@@ -194,7 +271,10 @@ def curate(
             "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             "source": str(results),
             "reductions": info,
+            "sizes_missing": missing,
         }
+        if carried:
+            prov["carried"] = carried
         _write_readme(tmp, prov)
         prov["files"] = {
             f.relative_to(tmp).as_posix(): _sha256(f) for f in sorted(tmp.rglob("*")) if f.is_file()
@@ -256,6 +336,48 @@ def check(path) -> dict:
     return prov
 
 
+def seed(path, results) -> list[str]:
+    """Put the set in ``path`` back into the results folder ``results``: its relaxed gas
+    (``gas/relaxed.h5``), reductions and per-size summaries, and its configuration, so that the workflow runs
+    only the grain sizes the set lacks (Snakemake does not remake the missing inputs of outputs that exist).
+    The set is verified first; an existing ``results/config/study.yaml`` must match the set's in everything
+    but resources. Nothing already in ``results`` is overwritten. Returns the paths written."""
+    path, results = Path(path), Path(results)
+    prov = check(path)
+    if not (path / "gas" / "relaxed.h5").is_file():
+        raise ValueError(f"{path}: no gas/relaxed.h5; the missing sizes would start from another disc")
+    mine = results / "config" / "study.yaml"
+    if mine.is_file() and _physics_of(_study_config(mine)) != _physics_of(
+        _study_config(path / "config" / "study.yaml")
+    ):
+        raise ValueError(
+            f"{mine} differs from {path}/config/study.yaml beyond resources: the set is of another study"
+        )
+    pairs = [
+        (path / "gas" / "relaxed.h5", results / "gas" / "relaxed.h5"),
+        (path / "config" / "study.yaml", mine),
+    ]
+    pairs += [(f, results / "reduce" / f.name) for f in sorted((path / "reduced").glob("*.nc"))]
+    pairs += [
+        (f, results / "summary" / "runs" / f.name) for f in sorted((path / "summary" / "runs").glob("*.json"))
+    ]
+    written = []
+    for src, dest in pairs:
+        if dest.exists():
+            continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dest)
+        written.append(str(dest))
+    record = {
+        "set": str(path),
+        "git_commit": prov.get("git_commit"),
+        "created_utc": prov.get("created_utc"),
+        "sizes": ", ".join(sorted(prov["reductions"], key=lambda k: prov["reductions"][k]["grain_size_cm"])),
+    }
+    (results / "config" / "seeded.json").write_text(json.dumps(record, indent=1) + "\n")
+    return written
+
+
 def register(subparsers) -> None:
     """Add the ``reference`` sub-command."""
     p = subparsers.add_parser(
@@ -263,7 +385,8 @@ def register(subparsers) -> None:
         help="curate a finished study into a small reference set (figures, thinned reductions, summary, "
         "provenance), or check one",
         description="Curate: RESULTS is the study's results folder (reduce/, summary/, config/); the set is "
-        "written to -o. Check (--check DIR): verify an existing set.",
+        "written to -o. Check (--check DIR): verify an existing set. Seed (--seed DIR RESULTS): put a "
+        "partial set back into a results folder so that the workflow runs only the sizes it lacks.",
     )
     p.add_argument("results", nargs="?", help="the study's results folder")
     p.add_argument("-o", "--output", help="the reference set's folder (replaced atomically)")
@@ -272,13 +395,33 @@ def register(subparsers) -> None:
     p.add_argument("--command", help="the command that regenerates the set, recorded in it")
     p.add_argument("--max-mb", type=float, default=MAX_MB, help="size cap of the set [MB]")
     p.add_argument("--check", metavar="DIR", help="verify the reference set in DIR instead")
+    p.add_argument(
+        "--partial",
+        action="store_true",
+        help="curate although grain sizes of the study have no reduction yet (recorded in the set)",
+    )
+    p.add_argument("--seed", metavar="DIR", help="put the set in DIR back into RESULTS (see above)")
     p.set_defaults(func=_cmd)
 
 
 def _cmd(args) -> int:
     if args.check:
         prov = check(args.check)
-        print(f"{args.check}: complete ({len(prov['files'])} files, {prov['total_bytes'] / 1e6:.1f} MB)")
+        state = (
+            f"partial, without {', '.join(prov['sizes_missing'])}"
+            if prov.get("sizes_missing")
+            else "complete"
+        )
+        print(f"{args.check}: {state} ({len(prov['files'])} files, {prov['total_bytes'] / 1e6:.1f} MB)")
+        return 0
+    if args.seed:
+        if not args.results:
+            raise ValueError("give the results folder to seed: dustsph reference --seed DIR RESULTS")
+        written = seed(args.seed, args.results)
+        print(
+            f"dustsph reference: seeded {args.results} from {args.seed} ({len(written)} files)",
+            file=sys.stderr,
+        )
         return 0
     if not args.results or not args.output:
         raise ValueError("give the study's results folder and -o OUTDIR (or --check DIR)")
@@ -289,6 +432,7 @@ def _cmd(args) -> int:
         name=args.name,
         command=args.command,
         max_mb=args.max_mb,
+        partial=args.partial,
     )
     total = json.loads((out / "provenance.json").read_text())["total_bytes"]
     print(f"dustsph reference: {out} ({total / 1e6:.1f} MB)", file=sys.stderr)

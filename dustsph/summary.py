@@ -358,7 +358,8 @@ def run_summary(snapshot_paths) -> dict:
     ----------
     snapshot_paths : a path or a list of snapshot files and/or run directories (all ``snap_NNNNN.h5`` inside),
         of one or several runs. Snapshots are grouped by grain size (gas-only snapshots form their own group);
-        each group is measured at its latest snapshot.
+        each group is measured at its latest snapshot. ``*.json`` paths are earlier summaries (the JSON form):
+        their runs are taken as they are, so runs summarised one at a time merge into one table.
 
     Returns
     -------
@@ -370,25 +371,51 @@ def run_summary(snapshot_paths) -> dict:
     Raises
     ------
     ValueError
-        No snapshots, or a file that is not a dustsph snapshot.
+        No snapshots, a file that is not a dustsph snapshot or summary, or two summaries of one grain size.
     """
     from .analysis.reduce import expand_snapshot_paths
 
-    files = list(dict.fromkeys(expand_snapshot_paths(snapshot_paths)))
+    if isinstance(snapshot_paths, (str, Path)):
+        snapshot_paths = [snapshot_paths]
+    earlier = [Path(p) for p in snapshot_paths if str(p).endswith(".json")]
+    snaps = [p for p in snapshot_paths if not str(p).endswith(".json")]
+    files = list(dict.fromkeys(expand_snapshot_paths(snaps))) if snaps else []
     groups: dict = {}
     for f in files:
         t, g = _peek(f)
         groups.setdefault(g, []).append((f, t))
-    runs = []
-    for key in sorted(groups, key=lambda g: -1.0 if g is None else g):
-        pts = sorted(groups[key], key=lambda ft: ft[1])
-        runs.append(_summarise_run(pts, key))
+    runs = [
+        (key, "snapshots", _summarise_run(sorted(pts, key=lambda ft: ft[1]), key))
+        for key, pts in groups.items()
+    ]
+    for path in earlier:
+        for run in _earlier_runs(path):
+            runs.append((run.get("grain_size_cm"), str(path), run))
+    seen: dict = {}
+    for key, source, _ in runs:
+        if key in seen:
+            label = "gas only" if key is None else units.format_length_cm(key)
+            raise ValueError(f"two summaries of the {label} run: {seen[key]} and {source}")
+        seen[key] = source
+    runs = [r for _, _, r in sorted(runs, key=lambda r: -1.0 if r[0] is None else r[0])]
     return {
         "dustsph_version": __version__,
         "thresholds": dict(THRESHOLDS),
         "runs": runs,
         "trustworthy": all(r["trustworthy"] for r in runs),
     }
+
+
+def _earlier_runs(path: Path) -> list:
+    """The runs of an earlier summary's JSON form (``--json-output``), e.g. one written per grain size."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{path}: not a readable dustsph summary JSON ({e})") from None
+    runs = data.get("runs") if isinstance(data, dict) else None
+    if not isinstance(runs, list) or not all(isinstance(r, dict) and "grain_label" in r for r in runs):
+        raise ValueError(f"{path}: not a dustsph summary (no list of runs with grain_label)")
+    return runs
 
 
 def _g(x, fmt="{:.2g}"):
@@ -499,7 +526,11 @@ def register(subparsers) -> None:
     if "summary" in subparsers.choices:
         return
     s = subparsers.add_parser("summary", help="trust-at-a-glance summary of runs (one row per grain size)")
-    s.add_argument("paths", nargs="+", help="snapshot files and/or run directories")
+    s.add_argument(
+        "paths",
+        nargs="+",
+        help="snapshot files and/or run directories, or earlier summaries (*.json) to merge",
+    )
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     s.add_argument("-o", "--output", help="write to this file instead of the terminal")
     s.add_argument("--json-output", metavar="FILE", help="also write the JSON form to FILE (for reports)")

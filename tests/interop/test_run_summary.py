@@ -110,6 +110,20 @@ def test_resolution_and_alpha(snapshots, summary):
     assert r["alpha_ss_min"] <= r["alpha_ss_at_R0"] <= r["alpha_ss_max"]
 
 
+def test_earlier_summaries_merge(snapshots, summary, tmp_path):
+    """Runs summarised one at a time (the workflow's summarise_run, JSON) merge into the table of all of them,
+    equal to summarising their snapshots together; a size summarised twice is an error naming both."""
+    one = tmp_path / "1mm.json"
+    one.write_text(json.dumps(run_summary([snapshots["1mm"].parent])))
+    merged = run_summary([snapshots["10m"], one, snapshots["gas"], snapshots["1um"]])
+    assert json.dumps(merged, sort_keys=True) == json.dumps(summary, sort_keys=True)
+    with pytest.raises(ValueError, match=r"two summaries of the 1mm run: snapshots and .*1mm.json"):
+        run_summary([snapshots["1mm"], one])
+    (tmp_path / "bad.json").write_text('{"runs": 3}')
+    with pytest.raises(ValueError, match="bad.json: not a dustsph summary"):
+        run_summary([tmp_path / "bad.json"])
+
+
 def test_flags_and_table(summary):
     runs = {r["grain_label"]: r for r in summary["runs"]}
     assert not summary["trustworthy"]

@@ -137,7 +137,90 @@ def test_too_large_or_incomplete_leaves_the_old_set(curated, tmp_path):
     assert r.returncode == 2 and "no reductions" in r.stderr
 
 
+def _per_size_results(root: Path, tiny_study: dict, sizes) -> Path:
+    """A results folder as the workflow leaves it part-way: the reductions and per-size summaries of
+    ``sizes``, the relaxed gas, a configuration naming all four sizes of the tiny study, no summary table."""
+    from dustsph.summary import run_summary
+
+    res = root / "results"
+    for size in sizes:
+        (res / "reduce").mkdir(parents=True, exist_ok=True)
+        shutil.copy2(tiny_study[size], res / "reduce" / f"{size}.nc")
+        (res / "summary" / "runs").mkdir(parents=True, exist_ok=True)
+        one = run_summary([tiny_study[size].parent.parent / "runs" / size])
+        (res / "summary" / "runs" / f"{size}.json").write_text(json.dumps(one))
+    (res / "gas").mkdir(exist_ok=True)
+    (res / "gas" / "relaxed.h5").write_bytes(b"the relaxed gas")
+    (res / "config").mkdir(exist_ok=True)
+    (res / "config" / "study.yaml").write_text(
+        "disc: {N_gas: 2048}\ndust:\n  sizes: [100um, 1mm, 1cm, 10cm]\n  resources: {threads: 2}\n"
+    )
+    return res
+
+
+def test_partial_set_seeded_and_completed(tiny_study, tmp_path):
+    """A study done in pieces: a partial set records its missing size, `--seed` puts it back into a fresh
+    results folder, and the set curated after the missing run is complete and says what it carried."""
+    res = _per_size_results(tmp_path / "a", tiny_study, ["100um", "1mm", "1cm"])
+    with pytest.raises(ValueError, match="grain sizes 10cm have no reduction"):
+        reference.curate(res, tmp_path / "set")
+    ref = reference.curate(res, tmp_path / "set", partial=True, command="the command")
+    prov = reference.check(ref)
+    assert prov["sizes_missing"] == ["10cm"] and set(prov["reductions"]) == {"100um", "1mm", "1cm"}
+    assert {"gas/relaxed.h5", "summary/runs/1mm.json", "summary/run_summary.txt"} <= set(prov["files"])
+    table = (ref / "summary" / "run_summary.txt").read_text()
+    assert all(f"\n{size} " in table for size in ("100um", "1mm", "1cm")) and "10cm" not in table
+    assert "Partial set" in (ref / "README.md").read_text()
+    _redraw_matches(ref, tmp_path)
+    r = subprocess.run(
+        [sys.executable, "-m", "dustsph.cli", "reference", "--check", str(ref)],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0 and "partial, without 10cm" in r.stdout
+
+    fresh = tmp_path / "b" / "results"
+    (fresh / "config").mkdir(parents=True)
+    (fresh / "config" / "study.yaml").write_text(
+        "disc: {N_gas: 4096}\ndust:\n  sizes: [100um, 1mm, 1cm, 10cm]\n  resources: {threads: 2}\n"
+    )
+    with pytest.raises(ValueError, match="differs from .* beyond resources"):
+        reference.seed(ref, fresh)
+    (fresh / "config" / "study.yaml").write_text(
+        "disc: {N_gas: 2048}\ndust:\n  sizes: [100um, 1mm, 1cm, 10cm]\n  resources: {threads: 16}\n"
+    )
+    written = reference.seed(ref, fresh)
+    assert (fresh / "gas" / "relaxed.h5").read_bytes() == b"the relaxed gas"
+    assert len(written) == 1 + 3 + 3  # relaxed gas, reductions, per-size summaries (the config was there)
+    # the workflow's run of the missing size, then its summary table of all four
+    shutil.copy2(tiny_study["10cm"], fresh / "reduce" / "10cm.nc")
+    from dustsph.summary import format_summary, run_summary
+
+    one = run_summary([tiny_study["10cm"].parent.parent / "runs" / "10cm"])
+    (fresh / "summary" / "runs" / "10cm.json").write_text(json.dumps(one))
+    table = run_summary(sorted((fresh / "summary" / "runs").glob("*.json")))
+    (fresh / "summary" / "run_summary.txt").write_text(format_summary(table))
+    (fresh / "summary" / "run_summary.json").write_text(json.dumps(table))
+    done = reference.check(reference.curate(fresh, tmp_path / "set", command="the command"))
+    assert done["sizes_missing"] == [] and set(done["reductions"]) == {"100um", "1mm", "1cm", "10cm"}
+    assert done["carried"]["sizes"] == "100um, 1mm, 1cm"
+    # the carried reductions are the partial set's (float32, thinned): curating them again changes nothing
+    for size in ("100um", "1mm", "1cm"):
+        a = read_netcdf(ref / "reduced" / f"{size}.nc")
+        b = read_netcdf(tmp_path / "set" / "reduced" / f"{size}.nc")
+        xr.testing.assert_identical(a.drop_attrs(), b.drop_attrs())
+
+
 @pytest.mark.parametrize("ref", SETS, ids=[p.name for p in SETS])
 def test_sets_in_git_complete_and_redrawn(ref, tmp_path):
     reference.check(ref)
     _redraw_matches(ref, tmp_path)
+
+
+@pytest.mark.parametrize("ref", SETS, ids=[p.name for p in SETS])
+def test_sets_in_git_have_every_size(ref):
+    """A set in git may be partial while its study is computed in pieces (one machine's session each); it
+    is done when every grain size of its study is in it."""
+    missing = json.loads((ref / "provenance.json").read_text()).get("sizes_missing") or []
+    if missing:
+        pytest.xfail(f"{ref.name}: partial set, without {', '.join(missing)}")

@@ -219,6 +219,7 @@ def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
         "evolve_dust": 2,
         "reduce_dust": 2,
         "plot_figures": 1,
+        "summarise_run": 2,
         "summarise_runs": 1,
         "write_config": 1,
         "all": 1,

@@ -29,6 +29,7 @@ def expected_counts(n_sizes: int) -> dict[str, int]:
         "evolve_dust": n_sizes,
         "reduce_dust": n_sizes,
         "plot_figures": 1,
+        "summarise_run": n_sizes,
         "summarise_runs": 1,
         "write_config": 1,
         "all": 1,
@@ -364,7 +365,7 @@ def test_rerun_after_config_change_reruns_only_dust(tiny_study, tmp_path):
     out = run_snakemake(d, "-n", "--cores", "2", "--configfile", TINY, extra).stdout
     counts = job_counts(out)
     assert "relax_gas" not in counts and "setup_gas" not in counts
-    assert counts["evolve_dust"] == 2 and counts["summarise_runs"] == 1
+    assert counts["evolve_dust"] == 2 and counts["summarise_run"] == 2 and counts["summarise_runs"] == 1
 
 
 def test_rerun_after_reduce_change_keeps_the_summary(tiny_study, tmp_path):

@@ -99,6 +99,7 @@ PATHS = {
     "summary": f"{RESULTS}/summary",
     "summary_txt": f"{RESULTS}/summary/run_summary.txt",
     "summary_json": f"{RESULTS}/summary/run_summary.json",
+    "run_summary": f"{RESULTS}/summary/runs/{{size}}.json",
 }
 
 

@@ -36,6 +36,9 @@ set-resources:
   plot_figures:
     mem_mb: 4000
     runtime: 30
+  summarise_run:
+    mem_mb: 2000
+    runtime: 15
   summarise_runs:
     mem_mb: 2000
     runtime: 15
@@ -43,4 +46,5 @@ set-threads:
   setup_gas: 1
   add_dust: 1
   plot_figures: 1
+  summarise_run: 1
   summarise_runs: 1
