@@ -225,7 +225,7 @@ def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
         "all": 1,
     }
     submitted = out.count("has been submitted with SLURM jobid")
-    assert submitted == 10, out[-4000:]  # all but the local rules all and write_config
+    assert submitted == 12, out[-4000:]  # all but the local rules all and write_config
     assert (workdir / "results" / "figures" / "fig6_vz_contours.png").is_file()
     for size in ("100um", "1mm"):
         assert (workdir / "results" / "reduce" / f"{size}.nc").is_file()
