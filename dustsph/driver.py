@@ -172,10 +172,18 @@ def _checkpoint(sim, config: dict, rundir: Path, index: int, reason: str) -> Pat
 
 def _drop_checkpoint(rundir: Path) -> None:
     """Remove ``checkpoint.h5`` once an output supersedes it (only the newest restart point is kept)."""
+    path = rundir / CHECKPOINT_NAME
     try:
-        (rundir / CHECKPOINT_NAME).unlink()
+        path.unlink()
     except FileNotFoundError:
         pass
+    except OSError as e:  # a read-only file system answers EROFS even where there is none to remove
+        why = " ".join(str(e).split())[:300]
+        good = [p.name for p in list_snapshots(rundir)]
+        kept = f"the outputs written before are intact (newest {good[-1]})" if good else "no output yet"
+        raise OutputError(
+            f"cannot remove {path}: {why}; {kept}; fix the permissions and rerun the same command to resume"
+        ) from None
 
 
 MAX_OUTPUTS = 100_000  # more snapshots than this from one --dt-out is taken for a typing error

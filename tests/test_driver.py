@@ -167,3 +167,22 @@ def test_faked_enospc_at_the_third_snapshot(mixture_ic, reference, tmp_path, mon
     monkeypatch.setattr(io.h5py, "File", real)
     assert cli.main(["run", str(mixture_ic), *ARGS, "-o", str(rundir), "--quiet"]) == 0
     _same_snapshots(reference / "snap_00006.h5", rundir / "snap_00006.h5")
+
+
+def test_superseded_checkpoint_on_a_read_only_directory(tmp_path):
+    """Removing the superseded restart file where the directory turned read-only (EROFS, even with no file to
+    remove) is an output error (exit 74) naming the file, not an unexpected one: the race that the read-only
+    test above hits when the directory turns read-only between an output and that removal."""
+    from dustsph.driver import _drop_checkpoint
+    from dustsph.errors import OutputError
+
+    bind = subprocess.run(["mount", "--bind", str(tmp_path), str(tmp_path)], capture_output=True)
+    if bind.returncode != 0:
+        pytest.skip(f"cannot bind-mount here ({bind.stderr.decode().strip() or 'not root'})")
+    try:
+        subprocess.run(["mount", "-o", "remount,bind,ro", str(tmp_path)], check=True, capture_output=True)
+        with pytest.raises(OutputError, match=r"cannot remove .*checkpoint.h5: .*Read-only file system"):
+            _drop_checkpoint(tmp_path)
+    finally:
+        subprocess.run(["umount", "-l", str(tmp_path)], capture_output=True)
+    _drop_checkpoint(tmp_path)  # writable again: no file, nothing to do
