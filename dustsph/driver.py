@@ -147,13 +147,15 @@ def _write(path: Path, snap, rundir: Path) -> Path:
     try:
         return write_snapshot(path, snap)
     except OSError as e:
-        why = " ".join(str(e).split())[:300]
-        good = [p.name for p in list_snapshots(rundir)]
-        kept = f"the outputs written before are intact (newest {good[-1]})" if good else "no output yet"
-        raise OutputError(
-            f"cannot write {path}: {why}; {kept}; make room (or fix the permissions) and rerun the same "
-            "command to resume"
-        ) from None
+        raise _output_error(f"cannot write {path}", e, rundir, "make room (or fix the permissions)") from None
+
+
+def _output_error(what: str, e: OSError, rundir: Path, remedy: str) -> OutputError:
+    """An OutputError saying what failed, why, which outputs are intact and how to resume."""
+    why = " ".join(str(e).split())[:300]
+    good = [p.name for p in list_snapshots(rundir)]
+    kept = f"the outputs written before are intact (newest {good[-1]})" if good else "no output yet"
+    return OutputError(f"{what}: {why}; {kept}; {remedy} and rerun the same command to resume")
 
 
 def _checkpoint(sim, config: dict, rundir: Path, index: int, reason: str) -> Path:
@@ -178,12 +180,7 @@ def _drop_checkpoint(rundir: Path) -> None:
     except FileNotFoundError:
         pass
     except OSError as e:  # a read-only file system answers EROFS even where there is none to remove
-        why = " ".join(str(e).split())[:300]
-        good = [p.name for p in list_snapshots(rundir)]
-        kept = f"the outputs written before are intact (newest {good[-1]})" if good else "no output yet"
-        raise OutputError(
-            f"cannot remove {path}: {why}; {kept}; fix the permissions and rerun the same command to resume"
-        ) from None
+        raise _output_error(f"cannot remove {path}", e, rundir, "fix the permissions") from None
 
 
 MAX_OUTPUTS = 100_000  # more snapshots than this from one --dt-out is taken for a typing error
