@@ -23,7 +23,8 @@ scaled from the run otherwise. With ``--repeat N`` every case runs N times (the 
 the fastest run is reported, the walls of all under ``wall_s_runs``: on a shared machine the fastest is the
 least disturbed. With ``--concurrent K`` K copies of each case then run at once (``concurrent``: their walls
 and the largest against the fastest alone). The 2-thread cases are compared with issue 23's targets
-(:data:`TARGETS`; printed, and under ``targets`` in the JSON).
+(:data:`TARGETS`; printed, and under ``targets`` in the JSON). ``openmp`` records the spin setting of
+OpenMP's idle threads that the runs had (``GOMP_SPINCOUNT``, ``OMP_WAIT_POLICY``; see :mod:`dustsph`).
 """
 
 from __future__ import annotations
@@ -398,7 +399,9 @@ def main(args) -> None:
                 f"{100 * ceiling['gather_efficiency']:.0f} % (the ceiling of any code's parallel loops here)"
             )
     met = targets(cases)
+    omp = {k: os.environ.get(k) for k in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}  # dustsph sets the first
     if not args.json:
+        print("OpenMP idle threads: " + ", ".join(f"{k}={v}" for k, v in omp.items() if v is not None))
         for t in met:
             print(
                 f"target {t['case']}, {t['quantity']} {t['target']}: {t['value']:,.2f} "
@@ -422,5 +425,6 @@ def main(args) -> None:
         out["cases"] = cases
         out["targets"] = met
         out["machine_ceiling"] = ceiling
+        out["openmp"] = omp
         out["reference"] = {str(k): v for k, v in REFERENCE.items()}
         print(json.dumps(out, indent=1))

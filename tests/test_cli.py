@@ -325,6 +325,31 @@ def test_bench_disc_reports_the_machine_ceiling():
         assert 0.1 < ceiling[f"{key}_efficiency"] < 3.0, (key, ceiling)
 
 
+@pytest.mark.parametrize(
+    "given, expected",
+    [
+        ({}, ("10000", None)),  # dustsph's default: idle OpenMP threads spin briefly, then sleep
+        ({"GOMP_SPINCOUNT": "300000"}, ("300000", None)),  # the user's value is kept
+        ({"OMP_WAIT_POLICY": "PASSIVE"}, (None, "PASSIVE")),  # a wait policy alone decides
+    ],
+)
+def test_openmp_spin_default(given, expected):
+    """Importing dustsph sets libgomp's spin count before numba starts its threads, unless the user chose
+    one or a wait policy (benchmarks/README.md: two 2-thread runs on 2 cores took 3.4-11.6 times their
+    wall alone with libgomp's 300 000, 1.8-2.9 with 10 000)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
+    env.update(given)
+    code = (
+        "import os, dustsph, numba; numba.set_num_threads(1); "
+        "print(os.environ.get('GOMP_SPINCOUNT'), os.environ.get('OMP_WAIT_POLICY'), numba.threading_layer())"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    spin, policy, layer = r.stdout.split()
+    assert (None if spin == "None" else spin, None if policy == "None" else policy) == expected
+    assert layer == "omp"  # the setting is libgomp's: the layer must be OpenMP for it to matter
+
+
 def test_bench_disc_refuses_no_repeat():
     r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--repeat", 0, check=False)
     assert r.returncode == 2 and "--repeat 0" in r.stderr
@@ -347,6 +372,8 @@ def test_bench_disc_json_keys():
         assert key in out, key
     assert out["particle_updates"] >= 600 and out["simulated_yr"] == 2 and out["threads"] == 1
     assert out["cases"][0]["bin_histogram_last_cycle"] and out["cases"][0]["phases_s"]
+    omp = ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")  # what the runs had (this process imported dustsph too)
+    assert out["openmp"] == {k: os.environ.get(k) for k in omp}
     orbit = out["cases"][0]["orbit_100au"]  # the cost of one orbit at 100 au, scaled from the 2 yr run
     assert orbit["scaled"] and orbit["measured_over_yr"] == 2
     assert orbit["particle_updates"] == pytest.approx(500 * out["particle_updates"])
