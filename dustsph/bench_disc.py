@@ -12,19 +12,21 @@ relaxation)
 
 A particle update is one particle receiving new density and forces at its own step. Each case runs in a fresh
 process (so that its peak RSS is its own) after numba's compilation, done on a small disc first and reported
-apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak
-RSS, and the time split by phase; ``--json`` prints one JSON object with the R_in = 5 au figures at the top
-level (``wall_s``, ``particle_updates``, ``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``,
-``simulated_yr``) and every case under ``cases``; with 1 and more threads, ``machine_ceiling`` holds the
-parallel efficiency of a trivially parallel compute loop and of a random gather on this machine
-(:func:`machine_ceiling`), the bound of any code's loops here. Each case also gives the cost of one orbit at
-100 au (``orbit_100au``: substeps, particle updates, wall time), measured when the run covers 1000 yr and
-scaled from the run otherwise. With ``--repeat N`` every case runs N times (the thread counts alternating) and
-the fastest run is reported, the walls of all under ``wall_s_runs``: on a shared machine the fastest is the
-least disturbed. With ``--concurrent K`` K copies of each case then run at once (``concurrent``: their walls
-and the largest against the fastest alone). The 2-thread cases are compared with issue 23's targets
-(:data:`TARGETS`; printed, and under ``targets`` in the JSON). ``openmp`` records the spin setting of
-OpenMP's idle threads that the runs had (``GOMP_SPINCOUNT``, ``OMP_WAIT_POLICY``; see :mod:`dustsph`).
+apart. Printed: wall time, particle updates, updates per second per core, the bins of the last cycle, peak RSS
+(in runs longer than 100 yr also that after 100 yr), and the time split by phase; ``--json`` prints one JSON
+object with the R_in = 5 au figures at the top level (``wall_s``, ``particle_updates``,
+``updates_per_s_per_core``, ``threads``, ``peak_rss_mb``, ``simulated_yr``) and every case under ``cases``;
+with 1 and more threads, ``machine_ceiling`` holds the parallel efficiency of a trivially parallel compute
+loop and of a random gather on this machine (:func:`machine_ceiling`), the bound of any code's loops here.
+Each case also gives the cost of one orbit at 100 au (``orbit_100au``: substeps, particle updates, wall time),
+measured when the run covers 1000 yr and scaled from the run otherwise. With ``--repeat N`` every case runs N
+times (the thread counts alternating) and the fastest run is reported, the walls of all under ``wall_s_runs``:
+on a shared machine the fastest is the least disturbed. With ``--concurrent K`` K copies of each case then run
+at once (``concurrent``: their walls and the largest against the fastest alone). The 2-thread cases are
+compared with issue 23's targets (:data:`TARGETS`: BF05's high resolution, >= 160 000 gas particles inside 1
+au, has its own rate and memory target; printed, and under ``targets`` in the JSON). ``openmp`` records the
+spin setting of OpenMP's idle threads that the runs had (``GOMP_SPINCOUNT``, ``OMP_WAIT_POLICY``; see
+:mod:`dustsph`).
 """
 
 from __future__ import annotations
@@ -52,7 +54,38 @@ TARGETS = {
     "updates_per_s_per_core": 90000.0,  # R_in >= 1 au
     "yr_per_wall_hour": 15000.0,  # R_in < 1 au, over >= 100 yr
     "concurrent_ratio": 3.0,  # each of two such runs at once on the same cores, against its wall alone
+    "rss_end_over_100yr": 1.10,  # R_in < 1 au over >= 1000 yr: peak RSS at the end against after 100 yr
+    "hires_n_gas": 160000,  # BF05's high resolution (R_in < 1 au, this many gas particles or more):
+    "hires_yr_per_wall_hour": 1500.0,  # its own rate target instead of the one above
+    "hires_peak_rss_mb": 1500.0,
 }
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class _RssAt:
+    """The peak RSS when the simulated time first reaches ``t`` (a thread that looks every 0.02 s; a cycle
+    of block steps can span hundreds of years, so the run itself is not stopped there)."""
+
+    def __init__(self, sim, t: float):
+        import threading
+
+        self.sim, self.t, self.mb = sim, t, None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+        self._thread.start()
+
+    def _watch(self) -> None:
+        while self.mb is None and not self._stop.wait(0.02):
+            if self.sim.time >= self.t:
+                self.mb = _rss_mb()
+
+    def stop(self) -> float | None:
+        self._stop.set()
+        self._thread.join()
+        return self.mb
 
 
 def _ic(n_gas: int, r_in: float, seed: int = 42):
@@ -104,6 +137,7 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
     t_end = ic.time + years / units.UTIME_YR
     wall0 = time.perf_counter()
     sim = Simulation(ic, physics)
+    rss_100 = _RssAt(sim, ic.time + 100.0 / units.UTIME_YR) if years > 100.0 else None
     cycles = 0
     bins_used = set()
     substeps = 0
@@ -114,6 +148,7 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
             bins_used.update(np.unique(sim.state.bins).tolist())
             substeps += sim.blocks.substeps
     wall = time.perf_counter() - wall0
+    rss_100 = rss_100.stop() if rss_100 is not None else None
     r = {
         "R_in_au": r_in,
         "N_gas": n_gas,
@@ -136,7 +171,8 @@ def _case(n_gas: int, r_in: float, years: float, threads: int, stepping: str, qu
         "compile_or_cache_load_s": compile_s,
         "accreted": sim.snap.accreted_count.tolist(),
         "escaped": sim.snap.escaped_count.tolist(),
-        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+        "peak_rss_mb": _rss_mb(),
+        "peak_rss_mb_at_100yr": rss_100,  # runs longer than 100 yr
         "physics": physics,
     }
     # one orbit at 100 au (1000 yr, BF05's unit of time): measured when the run covers it, else scaled
@@ -205,17 +241,41 @@ def targets(cases: list[dict]) -> list[dict]:
                 }
             )
         else:
+            hires = c["N_gas"] >= TARGETS["hires_n_gas"]
+            key = "hires_yr_per_wall_hour" if hires else "yr_per_wall_hour"
             v = c["yr_per_wall_hour"]
             row = {
-                "case": name,
+                "case": name + (f", {c['N_gas']} gas" if hires else ""),
                 "quantity": "yr_per_wall_hour",
-                "target": ">= 15000",
+                "target": f">= {TARGETS[key]:g}",
                 "value": v,
-                "met": v >= TARGETS["yr_per_wall_hour"],
+                "met": v >= TARGETS[key],
             }
             if c["simulated_yr"] < 100.0:
                 row["note"] = f"over {c['simulated_yr']:g} yr; the target is over >= 100 yr (--years-inner)"
             rows.append(row)
+            if hires:
+                v = c["peak_rss_mb"]
+                rows.append(
+                    {
+                        "case": row["case"],
+                        "quantity": "peak_rss_mb",
+                        "target": f"<= {TARGETS['hires_peak_rss_mb']:g}",
+                        "value": v,
+                        "met": v <= TARGETS["hires_peak_rss_mb"],
+                    }
+                )
+            if c["simulated_yr"] >= 1000.0 and c.get("peak_rss_mb_at_100yr"):
+                v = c["peak_rss_mb"] / c["peak_rss_mb_at_100yr"]
+                rows.append(
+                    {
+                        "case": row["case"],
+                        "quantity": "rss_end_over_100yr",
+                        "target": f"<= {TARGETS['rss_end_over_100yr']:g}",
+                        "value": v,
+                        "met": v <= TARGETS["rss_end_over_100yr"],
+                    }
+                )
         if "concurrent" in c:
             v = c["concurrent"]["ratio_to_solo"]
             rows.append(
@@ -316,7 +376,9 @@ def _describe(r: dict) -> str:
         f"{o['particle_updates']:,.0f} particle updates, {o['wall_s'] / 60:.1f} min wall"
         + (f" (scaled from {r['simulated_yr']:g} yr)" if o["scaled"] else ""),
         f"  phases [s]: {ph}",
-        f"  peak RSS {r['peak_rss_mb']:.0f} MB; compile/cache load "
+        f"  peak RSS {r['peak_rss_mb']:.0f} MB"
+        + (f" ({r['peak_rss_mb_at_100yr']:.0f} MB after 100 yr)" if r.get("peak_rss_mb_at_100yr") else "")
+        + "; compile/cache load "
         f"{r['compile_or_cache_load_s']:.1f} s (excluded)",
     ]
     if "concurrent" in r:

@@ -350,6 +350,62 @@ def test_openmp_spin_default(given, expected):
     assert layer == "omp"  # the setting is libgomp's: the layer must be OpenMP for it to matter
 
 
+def test_bench_disc_targets_per_case():
+    """Each case is compared with the targets of issue 23 that name it: R_in >= 1 au the rate per core,
+    R_in < 1 au the simulated years per wall hour (BF05's high resolution, >= 160 000 gas, its own 1 500 and
+    1.5 GB), runs of >= 1000 yr the peak RSS at the end against that after 100 yr."""
+    from dustsph.bench_disc import targets
+
+    base = {"threads": 2, "updates_per_s_per_core": 1.0, "peak_rss_mb": 330.0}
+    cases = [
+        {
+            **base,
+            "R_in_au": 0.5,
+            "N_gas": 25000,
+            "simulated_yr": 1000.0,
+            "yr_per_wall_hour": 15203.0,
+            "peak_rss_mb_at_100yr": 320.0,
+        },
+        {
+            **base,
+            "R_in_au": 0.5,
+            "N_gas": 160000,
+            "simulated_yr": 20.0,
+            "yr_per_wall_hour": 429.0,
+            "peak_rss_mb": 1002.0,
+            "peak_rss_mb_at_100yr": None,
+        },
+        {
+            **base,
+            "R_in_au": 0.5,
+            "N_gas": 25000,
+            "simulated_yr": 1000.0,
+            "yr_per_wall_hour": 16000.0,
+            "peak_rss_mb": 400.0,
+            "peak_rss_mb_at_100yr": 320.0,
+        },
+        {**base, "R_in_au": 5.0, "N_gas": 25000, "simulated_yr": 100.0, "threads": 1},  # 1 thread: none
+    ]
+    rows = [(t["case"], t["quantity"], t["target"], t["met"]) for t in targets(cases)]
+    assert rows == [
+        ("R_in = 0.5 au", "yr_per_wall_hour", ">= 15000", True),
+        ("R_in = 0.5 au", "rss_end_over_100yr", "<= 1.1", True),  # 330 / 320
+        ("R_in = 0.5 au, 160000 gas", "yr_per_wall_hour", ">= 1500", False),
+        ("R_in = 0.5 au, 160000 gas", "peak_rss_mb", "<= 1500", True),
+        ("R_in = 0.5 au", "yr_per_wall_hour", ">= 15000", True),
+        ("R_in = 0.5 au", "rss_end_over_100yr", "<= 1.1", False),  # 400 / 320
+    ]
+
+
+def test_bench_disc_peak_rss_after_100_yr():
+    """A run longer than 100 yr also reports its peak RSS when the simulated time passed 100 yr."""
+    import json
+
+    r = dustsph("bench", "disc", "--n-gas", 300, "--r-in", 5, "--years", 400, "--threads", 1, "--json")
+    case = json.loads(r.stdout)["cases"][0]
+    assert 0 < case["peak_rss_mb_at_100yr"] <= case["peak_rss_mb"]
+
+
 def test_bench_disc_refuses_no_repeat():
     r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--repeat", 0, check=False)
     assert r.returncode == 2 and "--repeat 0" in r.stderr
