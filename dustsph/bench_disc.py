@@ -62,6 +62,7 @@ TARGETS = {
 
 
 def _rss_mb() -> float:
+    """This process's peak resident memory so far [MB]."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
@@ -251,7 +252,7 @@ def targets(cases: list[dict]) -> list[dict]:
                 "value": v,
                 "met": v >= TARGETS[key],
             }
-            if c["simulated_yr"] < 100.0:
+            if c["simulated_yr"] < 100.0 and not hires:
                 row["note"] = f"over {c['simulated_yr']:g} yr; the target is over >= 100 yr (--years-inner)"
             rows.append(row)
             if hires:
