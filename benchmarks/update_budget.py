@@ -1,15 +1,17 @@
 """Where the particle updates of a block-step run come from, from the step limits at the set-up.
 
-    python benchmarks/update_budget.py [--n-gas 160000] [--r-in 0.5] [--rate 82000] [--json FILE]
+    python benchmarks/update_budget.py [--n-gas 160000] [--r-in 0.5] [--rate 82000] [--courant-noise 0,0.25]
+                                       [--json FILE]
 
 Sets up the disc of ``dustsph bench disc`` (N gas + N dust of 1 mm, H/R = 0.05 at 100 au), evaluates it once
 and takes every particle's step limit (:func:`dustsph.timestep.particle_timesteps`). With block steps a
 particle whose limit is dt takes the step dt_min 2^k just below it, so it costs 1 / (dt_min 2^k) updates per
-unit time. Printed: the share of those updates per radial band and per species, the updates per simulated
-year and the simulated years per wall hour that ``--rate`` updates per second (both cores together) give,
-and the same with the gas's Courant limit without the noise viscosity's signal speed (the bound of that
-lever). A lower bound on the updates: the limiter that keeps neighbours within one bin of each other and the
-wake-ups add some (the 160 000 + 160 000 bench made 2.6 million updates in 3 yr where this predicts 2.2).
+unit time. Printed: the share of those updates per radial band and per species, the updates per simulated year
+and the simulated years per wall hour that ``--rate`` updates per second (both cores together) give, and the
+updates with other shares of the noise viscosity's signal speed in the gas's Courant limit (``courant_noise``;
+0: without it, the bound of that lever). A lower bound on the updates: the limiter that keeps neighbours
+within one bin of each other and the wake-ups add some (the 160 000 + 160 000 bench made 2.6 million updates
+in 3 yr where this predicts 2.2).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def _cost(lim: np.ndarray, lo: float) -> float:
     return float(np.sum(1.0 / (lo * 2.0**k)))
 
 
-def budget(n_gas: int, r_in: float, rate: float) -> dict:
+def budget(n_gas: int, r_in: float, rate: float, shares=(0.0,)) -> dict:
     from dustsph import units
     from dustsph.bench_disc import _ic
     from dustsph.particles import GAS
@@ -52,15 +54,22 @@ def budget(n_gas: int, r_in: float, rate: float) -> dict:
     visc = ph.zeta * s.cs + ph.av_beta * s.vsig
     acc = np.sqrt(np.sum(s.acc**2, axis=1))
     force = ph.force_factor * np.sqrt(p.h / np.where(acc > 0, acc, np.inf))
-    now = np.minimum(ph.courant * p.h / (s.cs + 0.6 * (visc + ph.av_noise * s.cs)), force)
+    now = np.minimum(ph.courant * p.h / (s.cs + 0.6 * (visc + ph.courant_noise * ph.av_noise * s.cs)), force)
     if ph.dt_max > 0:
         now = np.minimum(now, ph.dt_max)
     if ph.drag_scheme == "explicit" or ph.dt_orbit > 0 or not np.allclose(now[gas], dt[gas], rtol=1e-12):
         raise SystemExit("the gas step limits are not those this model knows (Courant, force, dt_max)")
-    alt = dt.copy()
-    alt[gas] = np.minimum(ph.courant * p.h[gas] / (s.cs[gas] + 0.6 * visc[gas]), force[gas])
-    if ph.dt_max > 0:
-        alt = np.minimum(alt, ph.dt_max)
+    alternatives = {}
+    for share in shares:  # the gas's limits with another courant_noise, the other limits as they are
+        alt = dt.copy()
+        cour = ph.courant * p.h[gas] / (s.cs[gas] + 0.6 * (visc[gas] + share * ph.av_noise * s.cs[gas]))
+        alt[gas] = np.minimum(cour, force[gas])
+        if ph.dt_max > 0:
+            alt = np.minimum(alt, ph.dt_max)
+        alternatives[f"{share:g}"] = {
+            "updates_per_yr": _cost(alt, lo) * yr,
+            "fewer_updates_factor": total / _cost(alt, lo),
+        }
     bands = []
     for a, b in zip(BANDS_AU[:-1], BANDS_AU[1:]):
         m = (r_au >= a) & (r_au < b)
@@ -85,10 +94,8 @@ def budget(n_gas: int, r_in: float, rate: float) -> dict:
         "updates_per_yr": per_yr,
         "rate_updates_per_s": rate,
         "yr_per_wall_hour": rate * 3600.0 / per_yr,
-        "gas_courant_without_noise": {
-            "updates_per_yr": _cost(alt, lo) * yr,
-            "fewer_updates_factor": total / _cost(alt, lo),
-        },
+        "courant_noise": float(ph.courant_noise),
+        "with_courant_noise": alternatives,
     }
 
 
@@ -97,9 +104,10 @@ def main(argv=None) -> int:
     ap.add_argument("--n-gas", type=int, default=160000)
     ap.add_argument("--r-in", type=float, default=0.5, help="inner radius [au]")
     ap.add_argument("--rate", type=float, default=82000.0, help="updates per s of the run (both cores)")
+    ap.add_argument("--courant-noise", default="0", help="other shares of a_n c in the gas's Courant limit")
     ap.add_argument("--json", help="also write the result here")
     a = ap.parse_args(argv)
-    r = budget(a.n_gas, a.r_in, a.rate)
+    r = budget(a.n_gas, a.r_in, a.rate, [float(x) for x in a.courant_noise.split(",") if x])
     print(
         f"{a.n_gas} gas + {a.n_gas} dust, R_in = {a.r_in} au: steps {r['smallest_step_yr']:.3g}-"
         f"{r['largest_step_yr']:.3g} yr; gas {100 * r['share_gas']:.1f} % of the updates, dust "
@@ -113,11 +121,12 @@ def main(argv=None) -> int:
             f"{100 * b['share_of_updates']:.1f} % of the updates"
             + (f", median step {med:.3g} yr" if med is not None else "")
         )
-    g = r["gas_courant_without_noise"]
     print(
         f"  {r['updates_per_yr']:.4g} updates per yr: {r['yr_per_wall_hour']:.0f} yr per wall hour at "
-        f"{a.rate:.0f} updates/s; gas Courant without a_n: {g['fewer_updates_factor']:.2f}x fewer updates"
+        f"{a.rate:.0f} updates/s (courant_noise {r['courant_noise']:g})"
     )
+    for share, g in r["with_courant_noise"].items():
+        print(f"  courant_noise {share}: {g['fewer_updates_factor']:.2f}x fewer updates")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(r, f, indent=1)

@@ -93,6 +93,13 @@ class Physics(Table):
     hfact: float = param(1.2, "h = hfact n^-1/3 (about 58 neighbours)", gt=0)
     h_tol: float = param(1e-8, "relative tolerance of the h-n Newton-Raphson", gt=0)
     courant: float = param(0.4, "dt = courant * min h / (c + 0.6 (zeta c + beta mu)) (BF05: 0.4)", gt=0)
+    courant_noise: float = param(
+        1.0,
+        "share of the noise viscosity's signal speed a_n c in the gas's Courant limit: "
+        "dt = courant h / (c + 0.6 ((zeta + courant_noise a_n) c + beta mu)); 1 counts it as zeta's",
+        ge=0,
+        le=1,
+    )
     force_factor: float = param(0.25, "dt <= force_factor sqrt(h / |a_hydro|)", gt=0)
     dt_max: float = param(0.0, "largest step, 0 = none", unit="code time", ge=0)
     dt_orbit: float = param(0.0, "with gravity: dt <= dt_orbit / Omega(r), 0 = none (BF05: none)", ge=0)

@@ -1,7 +1,8 @@
 """Step limits (BF05 section 3.4; PHYSICS.md section 4), per particle, in one compiled pass:
 
-- Courant with viscosity: courant h / (c + 0.6 (zeta c + beta mu_max)) (BF05: courant = 0.4) for gas; for
-  dust, which feels no viscosity, the same without the viscous terms, courant h / c;
+- Courant with viscosity: courant h / (c + 0.6 ((zeta + courant_noise a_n) c + beta mu_max)) (BF05:
+  courant = 0.4, no a_n) for gas; for dust, which feels no viscosity, the same without the viscous terms,
+  courant h / c;
 - force: force_factor sqrt(h / |a|);
 - explicit drag only: explicit_drag_factor t_s (t_s = 3 / trace of the pair coefficients; half of that
   with backreaction); the implicit drag sets no limit;
@@ -109,7 +110,7 @@ def particle_timesteps(sim, rows: np.ndarray, gas_courant_at_dust: bool = False)
         p.pos,
         p.species,
         float(ph.courant),
-        float(ph.zeta) + float(ph.av_noise),  # the noise term's linear signal speed adds to zeta's
+        float(ph.zeta) + float(ph.courant_noise) * float(ph.av_noise),  # the noise term's linear signal speed
         float(ph.av_beta),
         float(ph.force_factor),
         float(ph.explicit_drag_factor) * 3.0 if explicit else 0.0,

@@ -39,3 +39,24 @@ def test_isothermal_shock_tube(stepping, gradh):
     )
     assert l1 < 0.05, l1
     assert l1u < 0.08, l1u
+
+
+def test_shock_tube_with_the_noise_viscosity_and_a_quarter_of_its_signal_speed():
+    """The disc's viscosity (zeta = 0.1, no beta, a_n = 5, which acts as the shock viscosity) with
+    courant_noise = 0.25: the same L1 as with its full signal speed in the Courant limit (measured 2.26 %
+    against 2.24 %, 616 000 updates against 1 376 000); without it (courant_noise = 0) 5.2 %."""
+    snap = setups.make(
+        "sod",
+        ["n_x=100", "n_yz=8", "rho_R=0.25", "zeta=0.1", "av_beta=0", "av_noise=5", "courant_noise=0.25"],
+    )
+    sim = Simulation(snap)
+    while sim.time < 0.2 - 1e-12:
+        sim.advance(min(sim.timestep(), 0.2 - sim.time))
+    x = sim.p.pos[:, 0]
+    sel = np.abs(x) < 0.5
+    rho_ex, u_ex = isothermal_riemann(x[sel], sim.time, 1.0, 0.25)
+    l1 = np.mean(np.abs(sim.p.rho[sel] - rho_ex))
+    l1u = np.mean(np.abs(sim.p.vel[sel, 0] - u_ex))
+    print(f"L1(rho) = {l1:.4f}, L1(u) = {l1u:.4f}, updates {sim.updates}")
+    assert l1 < 0.03, l1
+    assert l1u < 0.05, l1u

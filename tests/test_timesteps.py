@@ -1,8 +1,8 @@
 """Per-particle step limits (dustsph.timestep.particle_timesteps, one compiled pass) against the formulas
-written out in numpy: Courant h / (c + 0.6 ((zeta + av_noise) c + beta mu)) for gas and h / c for dust
-(which feels no viscosity; the attachment criterion takes the gas's limit at the grain), force sqrt(h / |a|),
-explicit drag 3 f / (fac trace), the orbital limit dt_orbit / Omega for gas and for dust with drag partners,
-dt_max; and a limit that is NaN (or not positive) stops the run naming the particle."""
+written out in numpy: Courant h / (c + 0.6 ((zeta + courant_noise av_noise) c + beta mu)) for gas and h / c
+for dust (which feels no viscosity; the attachment criterion takes the gas's limit at the grain), force
+sqrt(h / |a|), explicit drag 3 f / (fac trace), the orbital limit dt_orbit / Omega for gas and for dust
+with drag partners, dt_max; and a limit that is NaN (or not positive) stops the run naming the particle."""
 
 import numpy as np
 import pytest
@@ -18,7 +18,9 @@ def _reference(sim, gas_courant_at_dust=False):
     ph, p = sim.phys, sim.p
     cs = sim.state.cs
     gas = p.species == GAS
-    visc = 0.6 * ((ph.zeta + ph.av_noise) * cs + ph.av_beta * np.where(gas, sim.state.vsig, 0.0))
+    visc = 0.6 * (
+        (ph.zeta + ph.courant_noise * ph.av_noise) * cs + ph.av_beta * np.where(gas, sim.state.vsig, 0.0)
+    )
     dt = ph.courant * (p.h / (cs + np.where(gas | gas_courant_at_dust, visc, 0.0)))
     amag = np.linalg.norm(sim.state.acc, axis=1)
     with np.errstate(divide="ignore"):
@@ -41,12 +43,13 @@ def _reference(sim, gas_courant_at_dust=False):
         {},
         {"drag_scheme": "explicit", "dt_orbit": 0.25, "dt_max": 5.0},
         {"drag_scheme": "explicit", "backreaction": True, "dt_orbit": 0.1, "drag_attach": 0.0},
+        {"courant_noise": 0.25},
     ],
 )
 def test_step_limits_match_the_formulas(physics):
     gas = setups.make("disc", ["N_gas=600", "R_in_au=5", "H_over_R=0.05", "seed=3"])
     sim = Simulation(add_dust(gas, "1mm", dust_fraction=0.01), {"time_stepping": "block", **physics})
-    if not physics:  # a state after a block cycle (the explicit-drag cases: the evaluated set-up)
+    if not physics or "courant_noise" in physics:  # after a block cycle (explicit drag: the set-up)
         sim.advance(min(sim.timestep(), 0.5))
     ref = _reference(sim)
     got = sim.particle_timesteps()
@@ -61,6 +64,14 @@ def test_step_limits_match_the_formulas(physics):
     np.testing.assert_allclose(lim, _reference(sim, True), rtol=1e-14, atol=0)
     if physics.get("dt_max"):
         assert got.max() <= physics["dt_max"]
+    if "courant_noise" in physics:  # the disc set-up's a_n = 5 with a quarter of its signal speed
+        assert sim.phys.av_noise == 5.0
+        ic = add_dust(gas, "1mm", dust_fraction=0.01)
+        full, quarter = (Simulation(ic, {"time_stepping": "block", **x}) for x in ({}, physics))
+        g = full.p.species == GAS
+        ratio = np.median(quarter.particle_timesteps()[g] / full.particle_timesteps()[g])
+        # (1 + 0.6 (0.1 + 5)) / (1 + 0.6 (0.1 + 1.25)) = 2.25 where the Courant limit binds
+        assert 1.5 < ratio <= 2.25 * (1 + 1e-12), ratio
 
 
 def test_nan_step_limit_names_the_particle():
