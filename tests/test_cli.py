@@ -335,7 +335,7 @@ def test_bench_disc_reports_the_machine_ceiling():
 )
 def test_openmp_spin_default(given, expected):
     """Importing dustsph sets libgomp's spin count before numba starts its threads, unless the user chose
-    one or a wait policy (benchmarks/README.md: two 2-thread runs on 2 cores took 3.4-11.6 times their
+    one or a wait policy (benchmarks/README.md: two 2-thread runs on 2 cores took 2.6-11.6 times their
     wall alone with libgomp's 300 000, 1.8-2.9 with 10 000)."""
     env = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
     env.update(given)
