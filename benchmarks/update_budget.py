@@ -35,6 +35,8 @@ def _cost(lim: np.ndarray, lo: float) -> float:
 
 
 def budget(n_gas: int, r_in: float, rate: float, shares=(0.0,)) -> dict:
+    """The update budget of the bench disc of ``n_gas`` + ``n_gas`` particles from ``r_in`` au (module
+    docstring); ``shares``: the other values of courant_noise to count the updates for."""
     from dustsph import units
     from dustsph.bench_disc import _ic
     from dustsph.particles import GAS
@@ -49,8 +51,8 @@ def budget(n_gas: int, r_in: float, rate: float, shares=(0.0,)) -> dict:
     r_au = np.hypot(p.pos[:, 0], p.pos[:, 1]) * (units.UDIST_CM / units.AU_CM)
     yr = 1.0 / units.UTIME_YR  # code time units per year
     total = _cost(dt, lo)
-    # the gas's limits with the Courant limit without a_n's signal speed: Courant, force and dt_max (the
-    # bench's disc has implicit drag and no dt_orbit, so no other limit applies)
+    # the gas's limits as the code takes them: Courant, force and dt_max (the bench's disc has implicit drag
+    # and no dt_orbit, so no other limit applies); checked against the code's own limits
     visc = ph.zeta * s.cs + ph.av_beta * s.vsig
     acc = np.sqrt(np.sum(s.acc**2, axis=1))
     force = ph.force_factor * np.sqrt(p.h / np.where(acc > 0, acc, np.inf))

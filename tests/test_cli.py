@@ -406,6 +406,22 @@ def test_bench_disc_peak_rss_after_100_yr():
     assert 0 < case["peak_rss_mb_at_100yr"] <= case["peak_rss_mb"]
 
 
+def test_update_budget_of_a_small_disc():
+    """benchmarks/update_budget.py: its model of the gas's step limits equals the code's (else it stops), the
+    shares add up to one, and a smaller share of a_n c in the Courant limit means fewer updates."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("update_budget", ROOT / "benchmarks" / "update_budget.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.budget(400, 0.5, 82000.0, shares=(0.0, 0.25, 1.0))
+    assert r["share_gas"] + r["share_dust"] == pytest.approx(1.0)
+    assert sum(b["share_of_updates"] for b in r["bands"]) == pytest.approx(1.0)
+    assert sum(b["particles"] for b in r["bands"]) == 800
+    f = {k: v["fewer_updates_factor"] for k, v in r["with_courant_noise"].items()}
+    assert f["1"] == pytest.approx(1.0) and f["0"] >= f["0.25"] > 1.0, f
+
+
 def test_bench_disc_refuses_no_repeat():
     r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--repeat", 0, check=False)
     assert r.returncode == 2 and "--repeat 0" in r.stderr
