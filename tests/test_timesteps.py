@@ -70,7 +70,7 @@ def test_step_limits_match_the_formulas(physics):
         full, quarter = (Simulation(ic, {"time_stepping": "block", **x}) for x in ({}, physics))
         g = full.p.species == GAS
         ratio = np.median(quarter.particle_timesteps()[g] / full.particle_timesteps()[g])
-        # (1 + 0.6 (0.1 + 5)) / (1 + 0.6 (0.1 + 1.25)) = 2.25 where the Courant limit binds
+        # (1 + 0.6 (0.1 + 5)) / (1 + 0.6 (0.1 + 1.25)) = 2.24 where the Courant limit binds
         assert 1.5 < ratio <= 2.25 * (1 + 1e-12), ratio
 
 
