@@ -160,24 +160,34 @@ def _solve_h_groups(
     own,
 ):
     """h of each target from the candidates of its group (see neighbours.group_candidates); with ``own``
-    from those of the target's species only."""
+    from those of the target's species only. With ``own`` the group's candidates are laid out gas first,
+    then dust, each in candidate order, so that a target's distance loop runs over its own species alone
+    without a per-candidate test; the distances keep their order, so h is as without the split."""
     target = hfact * hfact * hfact
     for g in nb.prange(gstart.shape[0] - 1):
         ncand = coffs[g + 1] - coffs[g]
         rr = np.empty(ncand)
         c4 = np.empty((ncand, 4))
-        group_coords(cand, coffs[g], coffs[g + 1], pos, hguess, 0.0, c4)
+        if own:
+            ngas = _coords_by_species(cand, coffs[g], coffs[g + 1], pos, species, c4)
+        else:
+            group_coords(cand, coffs[g], coffs[g + 1], pos, hguess, 0.0, c4)
+            ngas = ncand
         for t in range(gstart[g], gstart[g + 1]):
             i = targets[t]
             xi = pos[i, 0]
             yi = pos[i, 1]
             zi = pos[i, 2]
             rad2 = radius[t] * radius[t]
-            si = species[i] if own else 0
+            k0 = 0
+            k1 = ncand
+            if own:
+                if species[i] == GAS:
+                    k1 = ngas
+                else:
+                    k0 = ngas
             nc = 0
-            for k in range(ncand):
-                if own and species[cand[coffs[g] + k]] != si:
-                    continue
+            for k in range(k0, k1):
                 dx = min_image(xi - c4[k, 0], box[0])
                 dy = min_image(yi - c4[k, 1], box[1])
                 dz = min_image(zi - c4[k, 2], box[2])
@@ -186,6 +196,30 @@ def _solve_h_groups(
                     rr[nc] = np.sqrt(r2)
                     nc += 1
             hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
+
+
+@nb.njit(cache=True)
+def _coords_by_species(cand, s, e, pos, species, out):
+    """Positions of the candidates cand[s:e] into out[:, 0:3], the gas first and then the rest, each in
+    candidate order; returns the number of gas candidates."""
+    ngas = 0
+    for k in range(s, e):
+        if species[cand[k]] == GAS:
+            ngas += 1
+    a = 0
+    b = ngas
+    for k in range(s, e):
+        j = cand[k]
+        if species[j] == GAS:
+            d = a
+            a += 1
+        else:
+            d = b
+            b += 1
+        out[d, 0] = pos[j, 0]
+        out[d, 1] = pos[j, 1]
+        out[d, 2] = pos[j, 2]
+    return ngas
 
 
 @nb.njit(cache=True, inline="always")
