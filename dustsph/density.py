@@ -284,9 +284,13 @@ def _densities(
     tgrad,
     dvdx,
 ):
+    # a symmetric list also holds the j that reach i only with their own larger h: beyond i's support
+    # every term below is zero, so those j are skipped (the bound a hair wider than the kernels' q < rsup)
+    rsup = 2.0 if kk == 0 else 3.0  # kernel.support, inside the compiled loop
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         hi = h[i]
+        far2 = rsup * rsup * hi * hi * (1.0 + 1e-12)
         sg = 0.0
         sd = 0.0
         sn = 0.0
@@ -303,6 +307,8 @@ def _densities(
         for k in range(offs[t], offs[t + 1]):
             j = nbr[k]
             dx, dy, dz, r2 = separation(pos, i, j, box)
+            if r2 > far2:
+                continue
             r = np.sqrt(r2)
             w = kernel_wk(r, hi, kk)
             sn += w
