@@ -360,6 +360,17 @@ def _gap2(alo, ahi, blo, bhi, box):
     return d2
 
 
+@nb.njit(cache=True, inline="always")
+def _far2(alo, ahi, blo, bhi):
+    """Squared distance from box a to the farthest point of box b (no periodic axes): per axis at least
+    the gap between a and any point of b, so at least :func:`_gap2` of a and that point."""
+    d2 = 0.0
+    for k in range(3):
+        d = max(bhi[k] - ahi[k], alo[k] - blo[k], 0.0)
+        d2 += d * d
+    return d2
+
+
 @nb.njit(cache=True)
 def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo, hi, hmax, h, out, room):
     """Candidates of a group of targets in the box [glo, ghi] with largest radius grad: every j closer to
@@ -370,6 +381,7 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
     sp = 1
     cnt = 0
     pt = np.empty(3)
+    open_box = box[0] <= 0.0 and box[1] <= 0.0 and box[2] <= 0.0
     while sp > 0:
         sp -= 1
         node = stack[sp]
@@ -379,6 +391,14 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
         if _gap2(glo, ghi, lo[node], hi[node], box) >= rr * rr:
             continue
         if left[node] < 0:
+            if open_box and _far2(glo, ghi, lo[node], hi[node]) < grad * grad:
+                # the whole leaf lies within grad (<= every particle's limit) of the box: each test below
+                # would pass (the gaps grow with the distance, in floating point too), so all are taken
+                for t in range(start[node], end[node]):
+                    if cnt < room:
+                        out[cnt] = idx[t]
+                    cnt += 1
+                continue
             for t in range(start[node], end[node]):
                 j = idx[t]
                 lim = grad

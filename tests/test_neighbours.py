@@ -339,3 +339,46 @@ def test_built_boxes_are_tight_with_coincident_particles():
     d = np.linalg.norm(pos[:, None] - pos[None], axis=-1)
     want = [set(np.nonzero(row < 2 * 0.2)[0].tolist()) for row in d]
     assert _csr_sets(offs, nbr) == want
+
+
+def _walk_order(tree):
+    """The particles in the order of the tree walks (depth first, the right child first, each leaf's
+    particles in their slot order), from the tree's arrays."""
+    order, stack = [], [0]
+    while stack:
+        node = stack.pop()
+        if tree.left[node] < 0:
+            order.extend(tree.idx[tree.start[node] : tree.end[node]].tolist())
+        else:
+            stack += [tree.left[node], tree.right[node]]
+    return np.array(order)
+
+
+def test_walks_take_whole_leaves_in_walk_order():
+    """Where a whole leaf lies within the search radius of a group's box the walk takes its particles
+    without testing each: the lists must still be exactly the particles within reach, in walk order. With
+    h large against the leaves most visited leaves are taken whole (checked here, so that the path is
+    exercised); the reference filters the walk order by distance directly."""
+    from dustsph.neighbours import grouped
+
+    rng = np.random.default_rng(11)
+    n = 2000
+    pos = rng.uniform(-0.5, 0.5, (n, 3))
+    h = rng.uniform(0.1, 0.2, n)
+    tree = Tree(pos, h, np.zeros(3))
+    walk = _walk_order(tree)
+    leaves = np.nonzero(tree.left < 0)[0]
+    lo, hi = tree.lo[leaves], tree.hi[leaves]
+    whole = 0
+    for i in range(0, n, 50):  # leaves wholly within 2 h_i of particle i: the farthest corner inside
+        far = np.maximum(hi - pos[i], pos[i] - lo)
+        whole += np.count_nonzero(np.sum(far**2, axis=1) < (2 * h[i]) ** 2)
+    assert whole > 5 * (n // 50)  # > 5 whole leaves per query on average
+    for targets in (np.arange(n), np.sort(rng.choice(n, 150, replace=False))):
+        for mode in (0.0, 2.0):
+            offs, nbr = grouped(tree, h, targets, 2 * h[targets], mode)
+            for t in range(0, len(targets), 7):
+                i = targets[t]
+                r2 = np.sum((pos[walk] - pos[i]) ** 2, axis=1)
+                lim = np.maximum(2 * h[i], mode * h[walk])
+                assert np.array_equal(nbr[offs[t] : offs[t + 1]], walk[r2 < lim**2])
