@@ -357,8 +357,8 @@ def _walk_order(tree):
 def test_walks_take_whole_leaves_in_walk_order():
     """Where a whole leaf lies within the search radius of a group's box the walk takes its particles
     without testing each: the lists must still be exactly the particles within reach, in walk order. With
-    h large against the leaves most visited leaves are taken whole (checked here, so that the path is
-    exercised); the reference filters the walk order by distance directly."""
+    h large against the leaves many leaves lie wholly within reach (more than 5 per particle, checked, so
+    that the path is exercised); the reference filters the walk order by distance directly."""
     from dustsph.neighbours import grouped
 
     rng = np.random.default_rng(11)
