@@ -273,6 +273,7 @@ def _densities(
     mass,
     species,
     kk,
+    rsup,
     rho_g,
     rho_d,
     numden,
@@ -285,8 +286,7 @@ def _densities(
     dvdx,
 ):
     # a symmetric list also holds the j that reach i only with their own larger h: beyond i's support
-    # every term below is zero, so those j are skipped (the bound a hair wider than the kernels' q < rsup)
-    rsup = 2.0 if kk == 0 else 3.0  # kernel.support, inside the compiled loop
+    # (rsup h_i) every term below is zero, so those j are skipped (the bound a hair wider than q < rsup)
     for t in nb.prange(targets.shape[0]):
         i = targets[t]
         hi = h[i]
@@ -478,6 +478,7 @@ def compute_densities(
         mass,
         species,
         kk,
+        support(kk),
         rho_g,
         rho_d,
         numden,
