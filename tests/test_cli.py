@@ -422,6 +422,44 @@ def test_update_budget_of_a_small_disc():
     assert f["1"] == pytest.approx(1.0) and f["0"] >= f["0.25"] > 1.0, f
 
 
+def test_kernel_profile_of_a_small_disc(tmp_path):
+    """benchmarks/kernel_profile.py: the timed run makes the updates of `dustsph bench disc` (the timers and
+    the warm repeats change nothing), every timed function is reported, a child's time lies within its
+    parent's and each level within the wall; a function renamed away stops it with its name."""
+    import importlib.util
+    import json
+    import types
+
+    args = ("--n-gas", "300", "--r-in", "5", "--years", "1", "--threads", "1")
+    out = tmp_path / "profile.json"
+    subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "kernel_profile.py"), *args, "--warm", "--json", str(out)],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    r = json.loads(out.read_text())
+    bench = json.loads(dustsph("bench", "disc", *args, "--json").stdout)
+    assert r["particle_updates"] == bench["particle_updates"] > 0
+    spec = importlib.util.spec_from_file_location("kernel_profile", ROOT / "benchmarks" / "kernel_profile.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    f = r["functions"]
+    assert list(f) == [name for _, name, _ in mod.TIMED]
+    assert f["evaluate"]["calls"] >= 2 and f["hydro_accel"]["warm_repeat_s"] > 0
+    held = {"wall": 0.0}  # the seconds of the direct children of each parent
+    parents = ["wall"]
+    for _, name, depth in mod.TIMED:
+        parents[depth + 1 :] = [name]
+        held[parents[depth]] += f[name]["s"]
+        held[name] = 0.0
+    for parent, children in held.items():
+        total = r["wall_s"] if parent == "wall" else f[parent]["s"]
+        assert children <= total * (1 + 1e-9), parent
+    with pytest.raises(SystemExit, match="no_such_kernel"):
+        mod._wrap([types.ModuleType("dustsph.fake")], "no_such_kernel", {}, False, [0.0])
+
+
 def test_bench_disc_refuses_no_repeat():
     r = dustsph("bench", "disc", "--n-gas", 300, "--years", 1, "--threads", 1, "--repeat", 0, check=False)
     assert r.returncode == 2 and "--repeat 0" in r.stderr
