@@ -152,8 +152,9 @@ def main(argv=None) -> int:
             line += f"   repeated at once: {f['warm_repeat_s']:.3f} s"
         print(line)
     if a.json:
-        with open(a.json, "w") as fh:
-            json.dump(r, fh, indent=1)
+        from dustsph.atomic import atomic_write_text
+
+        atomic_write_text(a.json, json.dumps(r, indent=1))
     return 0
 
 
