@@ -425,12 +425,13 @@ def test_update_budget_of_a_small_disc():
 def test_kernel_profile_of_a_small_disc(tmp_path):
     """benchmarks/kernel_profile.py: the timed run makes the updates of `dustsph bench disc` (the timers and
     the warm repeats change nothing), every timed function is reported, a child's time lies within its
-    parent's and each level within the wall; a function renamed away stops it with its name."""
+    parent's and each level within the wall; a function renamed away stops it with its name; ``--set`` reaches
+    the run as in the bench, and an unknown key stops it before any run."""
     import importlib.util
     import json
     import types
 
-    args = ("--n-gas", "300", "--r-in", "5", "--years", "1", "--threads", "1")
+    args = ("--n-gas", "300", "--r-in", "5", "--years", "1", "--threads", "1", "--set", "courant_noise=0.5")
     out = tmp_path / "profile.json"
     subprocess.run(
         [sys.executable, str(ROOT / "benchmarks" / "kernel_profile.py"), *args, "--warm", "--json", str(out)],
@@ -441,6 +442,16 @@ def test_kernel_profile_of_a_small_disc(tmp_path):
     r = json.loads(out.read_text())
     bench = json.loads(dustsph("bench", "disc", *args, "--json").stdout)
     assert r["particle_updates"] == bench["particle_updates"] > 0
+    assert r["physics"]["courant_noise"] == 0.5
+    sub = r["substeps"]  # every block substep in one class by its active share, its time within the wall
+    assert 0 < sum(c["updates"] for c in sub) <= r["particle_updates"]
+    assert 0 < sum(c["s"] for c in sub) <= r["wall_s"] and sum(c["substeps"] for c in sub) >= 1
+    bad = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "kernel_profile.py"), "--set", "no_such_key=1"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "no_such_key" in bad.stderr
     spec = importlib.util.spec_from_file_location("kernel_profile", ROOT / "benchmarks" / "kernel_profile.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -456,6 +467,8 @@ def test_kernel_profile_of_a_small_disc(tmp_path):
     for parent, children in held.items():
         total = r["wall_s"] if parent == "wall" else f[parent]["s"]
         assert children <= total * (1 + 1e-9), parent
+    assert [c["share_below"] for c in sub] == [*mod.SHARES, None]
+    assert sum(c["substeps"] for c in sub) <= f["evaluate"]["calls"]
     with pytest.raises(SystemExit, match="no_such_kernel"):
         mod._wrap([types.ModuleType("dustsph.fake")], "no_such_kernel", {}, False, [0.0])
 
