@@ -55,6 +55,7 @@ TIMED = (
     ("blocksteps", "limit_bins", 0),
     ("blocksteps", "wake_bins", 0),
     ("blocksteps", "_predict", 0),
+    ("blocksteps", "_predict_parallel", 0),
     ("blocksteps", "particle_timesteps", 0),
 )
 # substeps are classed by their active particles' share of N: below each bound, then the rest

@@ -14,6 +14,7 @@ import time as _time
 import numba as nb
 import numpy as np
 
+from . import checks
 from .errors import SimulationError
 from .evaluation import evaluate
 from .integrate import MAX_BIN, compact, damp, drift, kick_block
@@ -26,15 +27,14 @@ PARALLEL_MIN_TARGETS = 2000
 
 
 @nb.njit(cache=True, inline="always")
-def _raise_bin(t, targets, offs, nbr, prev, b, nxt):
-    """One Jacobi update of target t: b[t] = max(b[t], max_j prev[j] - 1) over its neighbours, also written to
-    nxt[targets[t]] (the bins the next sweep reads); whether it changed."""
+def _raise_bin(t, offs, nbr, prev, b):
+    """One Jacobi update of target t: b[t] = max(b[t], max_j prev[j] - 1) over its neighbours; whether it
+    changed. ``prev`` holds the bins of the sweep before (the targets' entries included)."""
     m = b[t]
     for k in range(offs[t], offs[t + 1]):
         bj = prev[nbr[k]] - 1
         if bj > m:
             m = bj
-    nxt[targets[t]] = m
     changed = m != b[t]
     b[t] = m
     return changed
@@ -44,28 +44,33 @@ def _raise_bin(t, targets, offs, nbr, prev, b, nxt):
 def limit_bins(targets, offs, nbr, bins, b, maxit=64):
     """Saitoh & Makino: the new bin b[t] of each target is raised to at least max_j bins[j] - 1 over its
     neighbours (other targets with their new bins), by Jacobi sweeps until none changes (at most maxit):
-    each sweep reads the bins of the one before (two buffers, swapped) and each target writes only its own,
-    so the result does not depend on the thread count. One parallel region per sweep, none below
-    PARALLEL_MIN_TARGETS targets (a region wakes the threads)."""
-    b = b.copy()
-    prev = bins.copy()
-    for t in range(targets.shape[0]):
-        prev[targets[t]] = b[t]
-    nxt = prev.copy()
+    each sweep reads the bins of the one before and each target writes only its own, so the result does not
+    depend on the thread count. The sweeps read ``bins`` itself, the targets' entries replaced by their
+    bins of the sweep before and restored on return: no pass over all N particles (the small substeps of
+    the inner disc would pay for it). One parallel region per sweep, none below PARALLEL_MIN_TARGETS
+    targets (a region wakes the threads)."""
     nt = targets.shape[0]
+    b = b.copy()
+    saved = np.empty(nt, np.int64)
+    for t in range(nt):
+        saved[t] = bins[targets[t]]
+        bins[targets[t]] = b[t]
     for it in range(maxit):
         changed = 0
         if nt >= PARALLEL_MIN_TARGETS:
             for t in nb.prange(nt):
-                if _raise_bin(t, targets, offs, nbr, prev, b, nxt):
+                if _raise_bin(t, offs, nbr, bins, b):
                     changed += 1
         else:
             for t in range(nt):
-                if _raise_bin(t, targets, offs, nbr, prev, b, nxt):
+                if _raise_bin(t, offs, nbr, bins, b):
                     changed += 1
         if changed == 0:
             break
-        prev, nxt = nxt, prev  # every target writes its entry of nxt in the next sweep; the rest is bins
+        for t in range(nt):  # the next sweep reads this one's bins
+            bins[targets[t]] = b[t]
+    for t in range(nt):
+        bins[targets[t]] = saved[t]
     return b
 
 
@@ -81,12 +86,41 @@ def _scatter_bins(c, npart, targets, offs, nbr, bins, part):
                 part[c, j] = bi
 
 
+@nb.njit(cache=True)
+def _merge_entries(nbr, m_entries, part, bins):
+    """wake_bins' merge over the list entries nbr[:m_entries] (each j once: its parts are reset when first
+    met), the rows in ascending order. Serial and outside the parallel function, whose array expressions
+    numba would transform."""
+    rows = np.empty(m_entries, np.int64)
+    need = np.empty(m_entries, np.int64)
+    m = 0
+    for k in range(m_entries):
+        j = nbr[k]
+        b = part[0, j]
+        for c in range(part.shape[0]):
+            b = max(b, part[c, j])
+            part[c, j] = -1
+        if b > bins[j]:
+            rows[m] = j
+            need[m] = b
+            m += 1
+    order = np.argsort(rows[:m])
+    out_rows = np.empty(m, np.int64)
+    out_need = np.empty(m, np.int64)
+    for k in range(m):
+        out_rows[k] = rows[order[k]]
+        out_need[k] = need[order[k]]
+    return out_rows, out_need
+
+
 @nb.njit(cache=True, parallel=True)
 def wake_bins(targets, offs, nbr, bins, n):
     """The particles j that must wake, and their bins: Saitoh & Makino require bin_j >= max_i(b_i) - 1 over
     the active neighbours i (with their new bins b_i). Returns (rows j with need_j > bins[j], need_j).
     A large active set is split into WAKE_PARTS fixed parts, each scattering its maxima into its own int8
-    array in parallel; the merge takes the maximum, so the result does not depend on the thread count."""
+    array in parallel; the merge takes the maximum, so the result does not depend on the thread count. The
+    merge runs over the list entries where they are fewer than a quarter of the particles (the small
+    substeps), else over all particles; both give the rows in ascending order."""
     nt = targets.shape[0]
     npart = WAKE_PARTS if nt >= PARALLEL_MIN_TARGETS else 1
     part = np.full((npart, n), -1, np.int8)  # bins <= MAX_BIN = 30
@@ -95,6 +129,8 @@ def wake_bins(targets, offs, nbr, bins, n):
             _scatter_bins(c, npart, targets, offs, nbr, bins, part)
     else:  # serial: no thread wake-up
         _scatter_bins(0, 1, targets, offs, nbr, bins, part)
+    if 4 * offs[nt] < n:  # few entries: merge over them, not over all N particles
+        return _merge_entries(nbr, offs[nt], part, bins)
     rows = np.empty(n, np.int64)
     need = np.empty(n, np.int64)
     m = 0
@@ -158,13 +194,25 @@ def _copy_rows(rows, src, dst):
             dst[i, k] = src[i, k]
 
 
+@nb.njit(cache=True, inline="always")
+def _predict_row(i, vel, acc, tick0, tick1, T, dtick, out):
+    f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
+    for k in range(3):
+        out[i, k] = vel[i, k] + acc[i, k] * f
+
+
 @nb.njit(cache=True)
 def _predict(vel, acc, tick0, tick1, T, dtick, out):
     """out = vel + acc (T - (tick0 + tick1) / 2) dtick, per particle."""
     for i in range(vel.shape[0]):
-        f = (T - 0.5 * (tick0[i] + tick1[i])) * dtick
-        for k in range(3):
-            out[i, k] = vel[i, k] + acc[i, k] * f
+        _predict_row(i, vel, acc, tick0, tick1, T, dtick, out)
+
+
+@nb.njit(cache=True, parallel=True)
+def _predict_parallel(vel, acc, tick0, tick1, T, dtick, out):
+    """:func:`_predict` on the threads (each row on its own: the same values)."""
+    for i in nb.prange(vel.shape[0]):
+        _predict_row(i, vel, acc, tick0, tick1, T, dtick, out)
 
 
 class BlockScheduler:
@@ -228,7 +276,8 @@ class BlockScheduler:
         """Velocities at tick T: v + a (T - t_mid) for particles in the middle of their step."""
         s = self.sim.state
         out = np.empty_like(s.p.vel)
-        _predict(s.p.vel, s.acc, s.tick0, s.tick1, float(T), dtick, out)
+        f = _predict_parallel if s.n >= checks.PARALLEL_MIN_ROWS else _predict
+        f(s.p.vel, s.acc, s.tick0, s.tick1, float(T), dtick, out)
         return out
 
     def advance(self, DT: float) -> None:

@@ -102,28 +102,47 @@ def check_finite(p, acc, rows, where: str, time: float, nstep: int, state_only: 
             )
 
 
+@nb.njit(cache=True, inline="always")
+def _drift_flags(pos, vel, i, r_in2, r_out2):
+    """(outside the shell r_in < r < r_out, a non-finite position or velocity) of particle i."""
+    x = pos[i, 0]
+    y = pos[i, 1]
+    z = pos[i, 2]
+    r2 = x * x + y * y + z * z
+    fin = np.isfinite(r2) and np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1]) and np.isfinite(vel[i, 2])
+    bad = not fin
+    return r2 < r_in2 or r2 > r_out2, bad
+
+
 @nb.njit(cache=True)
+def _scan_drifted_serial(pos, vel, rows, r_in, r_out):
+    n_out = 0
+    n_bad = 0
+    for t in range(rows.shape[0]):
+        out, bad = _drift_flags(pos, vel, rows[t], r_in * r_in, r_out * r_out)
+        n_out += out
+        n_bad += bad
+    return n_out, n_bad
+
+
+@nb.njit(cache=True, parallel=True)
+def _scan_drifted_parallel(pos, vel, rows, r_in, r_out):
+    n_out = 0
+    n_bad = 0
+    for t in nb.prange(rows.shape[0]):
+        out, bad = _drift_flags(pos, vel, rows[t], r_in * r_in, r_out * r_out)
+        n_out += out
+        n_bad += bad
+    return n_out, n_bad
+
+
 def scan_drifted(pos, vel, rows, r_in, r_out):
     """One pass over the drifted ``rows``: how many lie closer to the star than r_in or farther than r_out,
     and how many have a non-finite position or velocity (the drift's checks, fused: three passes cost as
-    much as a third of a Kepler drift)."""
-    n_out = 0
-    n_bad = 0
-    r_in2 = r_in * r_in
-    r_out2 = r_out * r_out
-    for t in range(rows.shape[0]):
-        i = rows[t]
-        x = pos[i, 0]
-        y = pos[i, 1]
-        z = pos[i, 2]
-        r2 = x * x + y * y + z * z
-        if r2 < r_in2 or r2 > r_out2:
-            n_out += 1
-        if not (
-            np.isfinite(r2) and np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1]) and np.isfinite(vel[i, 2])
-        ):
-            n_bad += 1
-    return n_out, n_bad
+    much as a third of a Kepler drift). On the threads from PARALLEL_MIN_ROWS rows (integer counts: the
+    same however they are split)."""
+    f = _scan_drifted_parallel if len(rows) >= PARALLEL_MIN_ROWS else _scan_drifted_serial
+    return f(pos, vel, rows, float(r_in), float(r_out))
 
 
 @nb.njit(cache=True)

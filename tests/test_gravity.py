@@ -65,3 +65,22 @@ def test_short_drifts_compose_exactly(omega_dt):
     drift_kepler(t, b_pos, b_vel, 1.0, 1000 * dt)
     assert np.abs(a_pos - b_pos).max() / r.min() < 1e-11, np.abs(a_pos - b_pos).max() / r.min()
     assert np.abs(a_vel - b_vel).max() < 1e-11 * np.sqrt(1 / r.min()), np.abs(a_vel - b_vel).max()
+
+
+@pytest.mark.parametrize("n", [3000, 60_000])  # one loop; on the threads (>= PARALLEL_MIN_ROWS rows)
+def test_drift_checks_count_outside_and_non_finite(n):
+    """scan_drifted: the particles of ``rows`` inside r_in or beyond r_out and those with a non-finite
+    position or velocity, as numpy counts them."""
+    from dustsph.checks import scan_drifted
+
+    rng = np.random.default_rng(4)
+    pos = rng.normal(size=(n, 3)) * 10.0
+    vel = rng.normal(size=(n, 3))
+    vel[17, 1] = np.nan
+    pos[40, 2] = np.inf
+    rows = np.sort(rng.choice(n, n * 9 // 10, replace=False))
+    rows = np.union1d(rows, [17, 40])
+    r = np.linalg.norm(pos[rows], axis=1)
+    out = np.sum((r < 3.0) | (r > 25.0))
+    bad = np.sum(~np.isfinite(r) | ~np.all(np.isfinite(vel[rows]), axis=1))
+    assert scan_drifted(pos, vel, rows, 3.0, 25.0) == (out, bad) and out > 100 and bad == 2

@@ -83,18 +83,22 @@ def test_nan_step_limit_names_the_particle():
         sim.particle_timesteps()
 
 
-@pytest.mark.parametrize("n_active", [300, 4000])  # serial, and in parts scattered in parallel
-def test_wake_bins_against_brute_force(n_active):
-    """Saitoh & Makino's wake-up: every j with max over its active neighbours i of (b_i - 1) above its bin."""
+# serial over the list entries (fewer than the particles) or over all particles; in parts scattered in
+# parallel, merged over the entries or over all particles
+@pytest.mark.parametrize("n_active, n", [(30, 6000), (1000, 6000), (2500, 400_000), (4000, 6000)])
+def test_wake_bins_against_brute_force(n_active, n):
+    """Saitoh & Makino's wake-up: every j with max over its active neighbours i of (b_i - 1) above its bin,
+    in ascending order."""
     from dustsph.blocksteps import wake_bins
 
     rng = np.random.default_rng(2)
-    n = 6000
     bins = rng.integers(0, 12, n)
     active = np.sort(rng.choice(n, n_active, replace=False))
     counts = rng.integers(1, 40, n_active)
     offs = np.concatenate(([0], np.cumsum(counts)))
     nbr = rng.integers(0, n, offs[-1]).astype(np.int32)
+    nbr[1] = nbr[0]  # a j named twice in one list, and in two lists
+    nbr[-1] = nbr[0]
     need = np.full(n, -1)
     for t, i in enumerate(active):
         np.maximum.at(need, nbr[offs[t] : offs[t + 1]], bins[i] - 1)
@@ -102,6 +106,53 @@ def test_wake_bins_against_brute_force(n_active):
     ref = np.nonzero(need > bins)[0]
     assert len(ref) > 10
     assert np.array_equal(rows, ref) and np.array_equal(got, need[ref])
+
+
+@pytest.mark.parametrize("n_active", [300, 3000])  # serial sweeps, parallel sweeps
+def test_limit_bins_against_brute_force(n_active):
+    """Saitoh & Makino's limiter: the new bins b of the targets, raised by Jacobi sweeps until each is at
+    least max_j (bin_j - 1) over its neighbours, the other targets with their new bins (brute force: the
+    same sweeps on a copy of all bins); the bins passed in are left as they were."""
+    from dustsph.blocksteps import limit_bins
+
+    rng = np.random.default_rng(3)
+    n = 8000
+    bins = rng.integers(0, 14, n)
+    targets = np.sort(rng.choice(n, n_active, replace=False))
+    counts = rng.integers(1, 30, n_active)
+    offs = np.concatenate(([0], np.cumsum(counts)))
+    # neighbours mostly among the targets, so that raised bins propagate over several sweeps
+    nbr = np.where(rng.random(offs[-1]) < 0.7, rng.choice(targets, offs[-1]), rng.integers(0, n, offs[-1]))
+    b0 = rng.integers(0, 4, n_active)
+    cur = bins.copy()
+    cur[targets] = b0
+    sweeps = 0
+    while True:
+        new = cur.copy()
+        for t, i in enumerate(targets):
+            new[i] = max(cur[i], cur[nbr[offs[t] : offs[t + 1]]].max() - 1)
+        if np.array_equal(new, cur):
+            break
+        cur, sweeps = new, sweeps + 1
+    before = bins.copy()
+    got = limit_bins(targets, offs, nbr.astype(np.int32), bins, b0.astype(np.int64))
+    assert sweeps >= 2 and np.any(got > b0)
+    assert np.array_equal(got, cur[targets]) and np.array_equal(bins, before)
+
+
+def test_parallel_prediction_is_the_serial_one():
+    """The velocities predicted at a tick: the same on the threads as in one loop."""
+    from dustsph.blocksteps import _predict, _predict_parallel
+
+    rng = np.random.default_rng(5)
+    n = 5000
+    vel, acc = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    tick0 = rng.integers(0, 1 << 20, n)
+    tick1 = tick0 + rng.integers(1, 1 << 10, n)
+    a, b = np.empty_like(vel), np.empty_like(vel)
+    _predict(vel, acc, tick0, tick1, float(1 << 20), 1e-6, a)
+    _predict_parallel(vel, acc, tick0, tick1, float(1 << 20), 1e-6, b)
+    assert np.array_equal(a, b) and not np.array_equal(a, vel)
 
 
 def test_bins_grow_by_one_align_and_refuse_tiny_steps():
