@@ -217,6 +217,26 @@ def _refit(idx, start, end, left, right, pos, h, lo, hi, hmax, frontier, span, t
         _refit_node(top[k], idx, start, end, left, right, pos, h, lo, hi, hmax, boxes, hs)
 
 
+@nb.njit(cache=True)
+def _drop_slots(idx, keep, start, end):
+    """idx without the particles where keep is False (the others in their order), and every node's range
+    start:end shrunk in place by the slots dropped before its ends: one pass over idx."""
+    n = idx.shape[0]
+    before = np.empty(n + 1, np.int64)
+    out = np.empty(n, idx.dtype)
+    m = 0
+    for t in range(n):
+        before[t] = t - m
+        if keep[idx[t]]:
+            out[m] = idx[t]
+            m += 1
+    before[n] = n - m
+    for node in range(start.shape[0]):
+        start[node] -= before[start[node]]
+        end[node] -= before[end[node]]
+    return out[:m].copy()
+
+
 class Tree:
     """kd-tree over positions; ``refit(h)`` updates the per-node maximum h without rebuilding, and
     ``move()`` the node boxes after the positions changed in place (the queries stay exact; only the
@@ -269,16 +289,13 @@ class Tree:
         """Drop the particles where ``keep`` is False without rebuilding: node ranges shrink by the removed
         slots before them. With ``pos`` (the compacted position array) the caller has compacted the arrays,
         so index k becomes cumsum(keep)[k] - 1; without, the indices stay (the dropped rows stay in the
-        caller's arrays, and no query finds them). Call :meth:`refit` and :meth:`move` afterwards."""
-        alive = keep[self.idx]
-        before = np.concatenate(([0], np.cumsum(~alive)))
-        self.start = self.start - before[self.start]
-        self.end = self.end - before[self.end]
-        self.idx = self.idx[alive]
+        caller's arrays, and no query finds them), and so do the leaf ranks of :func:`leaf_groups`: the
+        slots left keep their order and their leaves. Call :meth:`refit` and :meth:`move` afterwards."""
+        self.idx = _drop_slots(self.idx, np.ascontiguousarray(keep, dtype=np.bool_), self.start, self.end)
         if pos is not None:
             self.idx = (np.cumsum(keep) - 1)[self.idx]
             self.pos = pos
-        self.rank = self.leaf_of = None
+            self.rank = self.leaf_of = None
         empty = self.end <= self.start
         if np.any(empty):  # a node emptied: give it an inverted box so every walk skips it
             self.lo[empty] = np.inf
@@ -622,7 +639,8 @@ def _leaf_groups(rank, leaf_of, targets, n):
 
 def leaf_groups(tree: Tree, targets: np.ndarray):
     """Sort ``targets`` by their slot in the tree and split them into groups, one per leaf. Returns
-    (order, sorted targets, group starts): sorted = targets[order]."""
+    (order, sorted targets, group starts): sorted = targets[order]. The ranks are computed once per tree:
+    removals in place shift the slots but keep their order and leaves (:meth:`Tree.remove`)."""
     if tree.rank is None:
         tree.rank, tree.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(tree.pos))
     return _leaf_groups(tree.rank, tree.leaf_of, np.ascontiguousarray(targets, dtype=np.int64), len(tree.pos))

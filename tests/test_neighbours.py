@@ -382,3 +382,39 @@ def test_walks_take_whole_leaves_in_walk_order():
                 r2 = np.sum((pos[walk] - pos[i]) ** 2, axis=1)
                 lim = np.maximum(2 * h[i], mode * h[walk])
                 assert np.array_equal(nbr[offs[t] : offs[t + 1]], walk[r2 < lim**2])
+
+
+def test_tree_removal_in_place_keeps_the_leaf_groups():
+    """Dropping particles in place (block steps) shrinks the node ranges as a recount would, and the leaf
+    groups of later targets, from the ranks computed before the removal, are those of ranks computed after."""
+    from dustsph.neighbours import _leaf_rank, leaf_groups
+
+    rng = np.random.default_rng(17)
+    pos, h = _disc_points(4000, rng)
+    tree = Tree(pos, h, np.zeros(3))
+    leaf_groups(tree, np.arange(10))  # ranks computed now, before the removals
+    idx0, start0, end0 = tree.idx.copy(), tree.start.copy(), tree.end.copy()
+    for k in range(3):
+        keep = rng.random(len(pos)) > 0.05 * (k + 1)
+        keep[200 * k : 200 * k + 30] = False
+        alive = keep[idx0]
+        before = np.concatenate(([0], np.cumsum(~alive)))
+        start0, end0, idx0 = start0 - before[start0], end0 - before[end0], idx0[alive]
+        tree.remove(keep)
+        assert np.array_equal(tree.idx, idx0)
+        assert np.array_equal(tree.start, start0) and np.array_equal(tree.end, end0)
+        live = np.nonzero(np.isin(np.arange(len(pos)), tree.idx))[0]
+        for n_t in (40, len(live)):  # sorted by rank, and placed at their slots
+            targets = rng.permutation(live)[:n_t]
+            got = leaf_groups(tree, targets)
+            fresh = Tree.__new__(Tree)
+            fresh.idx, fresh.start, fresh.end, fresh.left, fresh.pos = (
+                tree.idx,
+                tree.start,
+                tree.end,
+                tree.left,
+                tree.pos,
+            )
+            fresh.rank, fresh.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(pos))
+            ref = leaf_groups(fresh, targets)
+            assert all(np.array_equal(a, b) for a, b in zip(got, ref))
