@@ -89,8 +89,7 @@ def _scatter_bins(c, npart, targets, offs, nbr, bins, part):
 @nb.njit(cache=True)
 def _merge_entries(nbr, m_entries, part, bins):
     """wake_bins' merge over the list entries nbr[:m_entries] (each j once: its parts are reset when first
-    met), the rows in ascending order. Serial and outside the parallel function, whose array expressions
-    numba would transform."""
+    met), the rows in ascending order. Serial, in a function of its own outside the parallel one."""
     rows = np.empty(m_entries, np.int64)
     need = np.empty(m_entries, np.int64)
     m = 0

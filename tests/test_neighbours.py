@@ -387,7 +387,7 @@ def test_walks_take_whole_leaves_in_walk_order():
 def test_tree_removal_in_place_keeps_the_leaf_groups():
     """Dropping particles in place (block steps) shrinks the node ranges as a recount would, and the leaf
     groups of later targets, from the ranks computed before the removal, are those of ranks computed after."""
-    from dustsph.neighbours import _leaf_rank, leaf_groups
+    from dustsph.neighbours import _leaf_groups, _leaf_rank, leaf_groups
 
     rng = np.random.default_rng(17)
     pos, h = _disc_points(4000, rng)
@@ -407,14 +407,6 @@ def test_tree_removal_in_place_keeps_the_leaf_groups():
         for n_t in (40, len(live)):  # sorted by rank, and placed at their slots
             targets = rng.permutation(live)[:n_t]
             got = leaf_groups(tree, targets)
-            fresh = Tree.__new__(Tree)
-            fresh.idx, fresh.start, fresh.end, fresh.left, fresh.pos = (
-                tree.idx,
-                tree.start,
-                tree.end,
-                tree.left,
-                tree.pos,
-            )
-            fresh.rank, fresh.leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(pos))
-            ref = leaf_groups(fresh, targets)
+            rank, leaf_of = _leaf_rank(tree.idx, tree.start, tree.end, tree.left, len(pos))
+            ref = _leaf_groups(rank, leaf_of, targets.astype(np.int64), len(pos))
             assert all(np.array_equal(a, b) for a, b in zip(got, ref))
