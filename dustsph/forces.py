@@ -34,13 +34,14 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernel import kernel_fk
+from .kernel import pair_gradients
 from .neighbours import separation
 from .particles import DUST, GAS
 
 SWITCHES = {"none": 0, "balsara": 1, "reconstructed": 2}  # av_switch codes of the compiled kernels
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
+CHUNKS = 64  # the targets of a pair loop are split into this many chunks, each with its own buffers
 
 
 @nb.njit(cache=True, inline="always")
@@ -51,6 +52,8 @@ def hydro_pair(
     dy,
     dz,
     r2,
+    fi,
+    fj,
     vel,
     mass,
     h,
@@ -71,56 +74,116 @@ def hydro_pair(
     noise,
     dvdx,
 ):
-    """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2):
-    returns (c, s) with a_i += c r_ij and s the pair's viscous signal term f_ab |mu_ab| (0 unless the pair
-    approaches). Gas-gas: pressure with void fractions (BF05 12) and viscosity; gas-dust: the mixed pressure
-    on either side (BF05 12, 15). m_i c(i, j) = m_j c(j, i): the pair forces are equal and opposite.
-    With ``recon`` the beta term takes the reconstructed approach (:func:`reconstructed_vdotr`, from the
-    velocity gradients ``dvdx``, (n, 9) row-major) and f = 1; ``noise`` > 0 adds the linear term
-    -noise cbar mu* on the reconstructed approach (on the pairs the zeta term acts on)."""
-    r = np.sqrt(r2)
+    """The hydro interaction of particle i with j (not both dust; r_ij = (dx, dy, dz), r2 = |r_ij|^2,
+    fi and fj the kernel's (1/r) dW/dr with h_i and h_j, :func:`dustsph.kernel.kernel_fk`): returns (c, s)
+    with a_i += c r_ij and s the pair's viscous signal term f_ab |mu_ab| (0 unless the pair approaches).
+    Gas-gas: :func:`gas_pair`; gas-dust: :func:`mixed_pair`. m_i c(i, j) = m_j c(j, i): the pair forces are
+    equal and opposite. :func:`hydro_accel` sums exactly these terms."""
+    if species[i] == GAS and species[j] == GAS:
+        return gas_pair(
+            i,
+            j,
+            dx,
+            dy,
+            dz,
+            r2,
+            fi,
+            fj,
+            vel,
+            mass,
+            h,
+            rho_own,
+            pres,
+            cs,
+            theta,
+            zeta,
+            beta,
+            all_pairs,
+            gradh,
+            omega,
+            fsw,
+            recon,
+            noise,
+            dvdx,
+        )
+    return mixed_pair(i, j, 0.5 * (fi + fj), mass, species, rho_own, pres, inv_rho_int), 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def mixed_pair(i, j, fbar, mass, species, rho_own, pres, inv_rho_int):
+    """c of a gas-dust pair (a_i += c r_ij, fbar the mean (1/r) dW/dr): the mixed pressure of the gas on
+    either side, BF05 eq. 12 (gas i) and eq. 15 (dust i), selected without a branch."""
+    g = i if species[i] == GAS else j
+    return -mass[j] * pres[g] * inv_rho_int / rho_own[g] * fbar
+
+
+@nb.njit(cache=True, inline="always")
+def gas_pair(
+    i,
+    j,
+    dx,
+    dy,
+    dz,
+    r2,
+    fi,
+    fj,
+    vel,
+    mass,
+    h,
+    rho_own,
+    pres,
+    cs,
+    theta,
+    zeta,
+    beta,
+    all_pairs,
+    gradh,
+    omega,
+    fsw,
+    recon,
+    noise,
+    dvdx,
+):
+    """(c, s) of two gas particles: pressure with void fractions (BF05 12) and viscosity. Every term is
+    computed and the pair's case selected (no branch on the pair's values, so that a loop over pairs does
+    not mispredict); the values are those of evaluating the approaching or receding case alone. With
+    ``recon`` the beta term takes the reconstructed approach (:func:`reconstructed_vdotr`, from the velocity
+    gradients ``dvdx``, (n, 9) row-major) and f = 1; ``noise`` > 0 adds the linear term -noise cbar mu* on
+    the reconstructed approach (on the pairs the zeta term acts on)."""
     hi = h[i]
     hj = h[j]
-    fi = kernel_fk(r, hi, kk)
-    fj = kernel_fk(r, hj, kk)
     fbar = 0.5 * (fi + fj)  # grad_i W_ij = fbar * r_ij
-    sig = 0.0
-    if species[i] == GAS and species[j] == GAS:
-        ri = rho_own[i]
-        rj = rho_own[j]
-        if gradh:
-            pterm = (
-                pres[i] * theta[i] / (omega[i] * ri * ri) * fi
-                + pres[j] * theta[j] / (omega[j] * rj * rj) * fj
-            )
-        else:
-            pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
-        term = 0.0
-        vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
-        if vdotr < 0.0 or all_pairs:
-            hbar = 0.5 * (hi + hj)
-            mu = hbar * vdotr / (r2 + ETA2 * hbar * hbar)
-            cbar = 0.5 * (cs[i] + cs[j])
-            visc = -zeta * cbar * mu
-            mub = 0.0
-            if recon or noise > 0.0:
-                vrec = reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx)
-                mub = hbar * vrec / (r2 + ETA2 * hbar * hbar)
-                if noise > 0.0:
-                    visc -= noise * cbar * mub
-            if vdotr < 0.0:
-                if recon:
-                    visc += beta * mub * mub
-                    sig = -mub
-                else:
-                    fab = 0.5 * (fsw[i] + fsw[j])
-                    visc += beta * fab * mu * mu
-                    sig = -fab * mu
-            term += visc / (0.5 * (ri + rj))
-        return -mass[j] * (term * fbar + pterm), sig
-    if species[i] == GAS:  # gas i, dust j: mixed pressure on gas (eq. 12)
-        return -mass[j] * pres[i] * inv_rho_int / rho_own[i] * fbar, sig
-    return -mass[j] * pres[j] * inv_rho_int / rho_own[j] * fbar, sig  # dust i, gas j (eq. 15)
+    ri = rho_own[i]
+    rj = rho_own[j]
+    if gradh:
+        pterm = (
+            pres[i] * theta[i] / (omega[i] * ri * ri) * fi + pres[j] * theta[j] / (omega[j] * rj * rj) * fj
+        )
+    else:
+        pterm = (pres[i] * theta[i] / (ri * ri) + pres[j] * theta[j] / (rj * rj)) * fbar
+    vdotr = (vel[i, 0] - vel[j, 0]) * dx + (vel[i, 1] - vel[j, 1]) * dy + (vel[i, 2] - vel[j, 2]) * dz
+    hbar = 0.5 * (hi + hj)
+    den = r2 + ETA2 * hbar * hbar
+    mu = hbar * vdotr / den
+    cbar = 0.5 * (cs[i] + cs[j])
+    visc = -zeta * cbar * mu
+    mub = 0.0
+    if recon or noise > 0.0:
+        vrec = reconstructed_vdotr(i, j, dx, dy, dz, vdotr, dvdx)
+        mub = hbar * vrec / den
+        if noise > 0.0:
+            visc -= noise * cbar * mub
+    if recon:
+        vapp = visc + beta * mub * mub
+        sapp = -mub
+    else:
+        fab = 0.5 * (fsw[i] + fsw[j])
+        vapp = visc + beta * fab * mu * mu
+        sapp = -fab * mu
+    approach = vdotr < 0.0
+    visc = vapp if approach else visc
+    term = 0.0 + visc / (0.5 * (ri + rj)) if approach or all_pairs else 0.0
+    return -mass[j] * (term * fbar + pterm), sapp if approach else 0.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -187,54 +250,89 @@ def hydro_accel(
     with ``recon`` the beta term is reconstructed from the velocity gradients ``dvdx`` instead, and
     ``noise`` > 0 adds the linear noise term (:func:`hydro_pair`).
     """
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        vmax = 0.0
-        si = species[i]
-        for k in range(offs[t], offs[t + 1]):
-            j = nbr[k]
-            if j == i or (si == DUST and species[j] == DUST):
-                continue
-            dx, dy, dz, r2 = separation(pos, i, j, box)
-            c, sig = hydro_pair(
-                i,
-                j,
-                dx,
-                dy,
-                dz,
-                r2,
-                vel,
-                mass,
-                h,
-                species,
-                rho_own,
-                pres,
-                cs,
-                theta,
-                inv_rho_int,
-                zeta,
-                beta,
-                all_pairs,
-                gradh,
-                omega,
-                kk,
-                fsw,
-                recon,
-                noise,
-                dvdx,
-            )
-            if sig > vmax:
-                vmax = sig
-            ax += c * dx
-            ay += c * dy
-            az += c * dz
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        acc[i, 2] = az
-        vsig_max[i] = vmax
+    nt = targets.shape[0]
+    longest = 0
+    for t in range(nt):
+        longest = max(longest, offs[t + 1] - offs[t])
+    nchunk = min(nt, CHUNKS)
+    for c in nb.prange(nchunk):
+        # per chunk of targets: the pairs of a target gathered (and dust-dust pairs dropped), their kernel
+        # gradients in one loop without branches (SIMD), then the sums in list order as pair by pair
+        jj = np.empty(longest, np.int64)
+        d = np.empty((4, longest))
+        f = np.empty((2, longest))
+        cs_ = np.empty((2, longest))  # c and s of each pair
+        gg = np.empty(longest, np.int64)  # the gas-gas pairs among them
+        hj = np.empty(longest)
+        for t in range(c * nt // nchunk, (c + 1) * nt // nchunk):
+            i = targets[t]
+            si = species[i]
+            m = 0
+            ng = 0
+            for k in range(offs[t], offs[t + 1]):
+                j = nbr[k]
+                sj = species[j]
+                if j == i or (si == DUST and sj == DUST):
+                    continue
+                dx, dy, dz, r2 = separation(pos, i, j, box)
+                jj[m] = j
+                d[0, m] = dx
+                d[1, m] = dy
+                d[2, m] = dz
+                d[3, m] = r2
+                hj[m] = h[j]
+                gg[ng] = m
+                ng += si == GAS and sj == GAS
+                m += 1
+            pair_gradients(d[3], hj, m, h[i], kk, f)
+            for k in range(m):
+                cs_[0, k] = mixed_pair(
+                    i, jj[k], 0.5 * (f[0, k] + f[1, k]), mass, species, rho_own, pres, inv_rho_int
+                )
+                cs_[1, k] = 0.0
+            for q in range(ng):
+                k = gg[q]
+                cs_[0, k], cs_[1, k] = gas_pair(
+                    i,
+                    jj[k],
+                    d[0, k],
+                    d[1, k],
+                    d[2, k],
+                    d[3, k],
+                    f[0, k],
+                    f[1, k],
+                    vel,
+                    mass,
+                    h,
+                    rho_own,
+                    pres,
+                    cs,
+                    theta,
+                    zeta,
+                    beta,
+                    all_pairs,
+                    gradh,
+                    omega,
+                    fsw,
+                    recon,
+                    noise,
+                    dvdx,
+                )
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            vmax = 0.0
+            for k in range(m):
+                cf = cs_[0, k]
+                if cs_[1, k] > vmax:
+                    vmax = cs_[1, k]
+                ax += cf * d[0, k]
+                ay += cf * d[1, k]
+                az += cf * d[2, k]
+            acc[i, 0] = ax
+            acc[i, 1] = ay
+            acc[i, 2] = az
+            vsig_max[i] = vmax
 
 
 @nb.njit(cache=True, inline="always")

@@ -111,6 +111,68 @@ def dwk(q, kk):
 
 
 @nb.njit(cache=True, inline="always")
+def wk_select(q, kk):
+    """:func:`wk` without branches on q (every piece computed, the right one selected): bitwise the same
+    values, and a loop over pairs that calls it can run on the SIMD lanes."""
+    if kk == 0:
+        t = 2.0 - q
+        inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+        return CNORM * (inner if q < 1.0 else (0.25 * t * t * t if q < 2.0 else 0.0))
+    t3 = 3.0 - q
+    t2 = 2.0 - q
+    t1 = 1.0 - q
+    s3 = t3 * t3 * t3 * t3 * t3
+    s2 = s3 - 6.0 * t2 * t2 * t2 * t2 * t2
+    s1 = s2 + 15.0 * t1 * t1 * t1 * t1 * t1
+    return C_M6 * s1 if q < 1.0 else (C_M6 * s2 if q < 2.0 else (C_M6 * s3 if q < 3.0 else 0.0))
+
+
+@nb.njit(cache=True, inline="always")
+def dwk_select(q, kk):
+    """:func:`dwk` without branches on q (as :func:`wk_select`): bitwise the same values."""
+    if kk == 0:
+        t = 2.0 - q
+        inner = -3.0 * q + 2.25 * q * q
+        return CNORM * (inner if q < 1.0 else (-0.75 * t * t if q < 2.0 else 0.0))
+    t3 = 3.0 - q
+    t2 = 2.0 - q
+    t1 = 1.0 - q
+    s3 = t3 * t3 * t3 * t3
+    s2 = s3 - 6.0 * t2 * t2 * t2 * t2
+    s1 = s2 + 15.0 * t1 * t1 * t1 * t1
+    c = -5.0 * C_M6
+    return c * s1 if q < 1.0 else (c * s2 if q < 2.0 else (c * s3 if q < 3.0 else 0.0))
+
+
+@nb.njit(cache=True, inline="always")
+def kernel_fk_select(r, h, h5, kk):
+    """:func:`kernel_fk` with h5 = h^5 given (h * h * h * h * h) and no branches on r: bitwise the same."""
+    q = r / h
+    q = 1e-6 if q < 1e-6 else q
+    return dwk_select(q, kk) / (q * h5)
+
+
+@nb.njit(cache=True, inline="always")
+def pair_gradients(r2, hj, m, hi, kk, f):
+    """f[0, k] and f[1, k] = :func:`kernel_fk` (sqrt(r2[k]), h) with h = hi and h = hj[k], for k < m: the
+    same values, from a loop without branches, one per kernel family (a family chosen inside the loop
+    costs both families' arithmetic)."""
+    h5i = hi * hi * hi * hi * hi
+    if kk == 0:
+        for k in range(m):
+            r = np.sqrt(r2[k])
+            h = hj[k]
+            f[0, k] = kernel_fk_select(r, hi, h5i, 0)
+            f[1, k] = kernel_fk_select(r, h, h * h * h * h * h, 0)
+    else:
+        for k in range(m):
+            r = np.sqrt(r2[k])
+            h = hj[k]
+            f[0, k] = kernel_fk_select(r, hi, h5i, 1)
+            f[1, k] = kernel_fk_select(r, h, h * h * h * h * h, 1)
+
+
+@nb.njit(cache=True, inline="always")
 def kernel_wk(r, h, kk):
     return wk(r / h, kk) / (h * h * h)
 

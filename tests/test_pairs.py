@@ -8,7 +8,7 @@ import pytest
 
 from dustsph.drag import drag_pair, drag_pair_weight
 from dustsph.forces import hydro_pair
-from dustsph.kernel import kernel_code
+from dustsph.kernel import kernel_code, kernel_fk
 from dustsph.particles import DUST, GAS
 
 RTOL = 1e-14
@@ -37,6 +37,7 @@ def _pair(rng, si, sj):
 
 
 def _hydro(i, j, d, r2, a, kk, gradh):
+    r = np.sqrt(r2)
     return hydro_pair(
         i,
         j,
@@ -44,6 +45,8 @@ def _hydro(i, j, d, r2, a, kk, gradh):
         d[1],
         d[2],
         r2,
+        kernel_fk(r, a["h"][i], kk),
+        kernel_fk(r, a["h"][j], kk),
         a["vel"],
         a["mass"],
         a["h"],
