@@ -16,8 +16,9 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .kernel import dwk, kernel_dwdhk, kernel_fk, kernel_wk, support, wk
+from .kernel import dwk_select, own_kernel_values, support, wk_select
 from .neighbours import (
+    CHUNKS,
     Tree,
     gather,
     group_candidates,
@@ -46,9 +47,34 @@ class HConvergenceError(RuntimeError):
 def _g_at_least_zero(rr, nc, hmax, target, kk):
     """sum_j w(r_j / hmax) >= target: a root of the h-n relation lies at or below hmax."""
     g = -target
-    for k in range(nc):
-        g += wk(rr[k] / hmax, kk)
+    if kk == 0:
+        for k in range(nc):
+            g += wk_select(rr[k] / hmax, 0)
+    else:
+        for k in range(nc):
+            g += wk_select(rr[k] / hmax, 1)
     return g >= 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _g_dg_loop(rr, nc, inv, target, kk):
+    g = -target
+    dg = 0.0
+    for k in range(nc):
+        q = rr[k] * inv
+        g += wk_select(q, kk)
+        dg -= q * dwk_select(q, kk) * inv
+    return g, dg
+
+
+@nb.njit(cache=True, inline="always")
+def _g_dg(rr, nc, inv, target, kk):
+    """g(h) = sum_j w(r_j / h) - target and dg/dh at 1 / h = inv, in one loop without branches per kernel
+    family (the terms beyond the support are +0.0, and adding +0.0 leaves these sums as they are: they
+    start away from -0.0 and never reach it)."""
+    if kk == 0:
+        return _g_dg_loop(rr, nc, inv, target, 0)
+    return _g_dg_loop(rr, nc, inv, target, 1)
 
 
 @nb.njit(cache=True, inline="always")
@@ -67,21 +93,12 @@ def _newton_h(rr, nc, hguess, radius, target, tol, maxit, kk, rsup):
     b = hmax
     h = min(max(hguess, 1e-3 * hmax), hmax)
     if h == hmax:
-        gmax = -target
-        for k in range(nc):
-            gmax += wk(rr[k] / hmax, kk)
-        if gmax < 0.0:
+        if not _g_at_least_zero(rr, nc, hmax, target, kk):
             return hmax, 1
         checked = True
     for it in range(maxit):
-        g = -target
-        dg = 0.0
         inv = 1.0 / h
-        for k in range(nc):
-            q = rr[k] * inv
-            if q < rsup:
-                g += wk(q, kk)
-                dg -= q * dwk(q, kk) * inv
+        g, dg = _g_dg(rr, nc, inv, target, kk)
         if g < 0.0:
             a = h
         else:
@@ -187,14 +204,15 @@ def _solve_h_groups(
                 else:
                     k0 = ngas
             nc = 0
-            for k in range(k0, k1):
+            for k in range(k0, k1):  # every r2 written, the count advanced for those inside: no branch
                 dx = min_image(xi - c4[k, 0], box[0])
                 dy = min_image(yi - c4[k, 1], box[1])
                 dz = min_image(zi - c4[k, 2], box[2])
                 r2 = dx * dx + dy * dy + dz * dz
-                if r2 < rad2:
-                    rr[nc] = np.sqrt(r2)
-                    nc += 1
+                rr[nc] = r2
+                nc += r2 < rad2
+            for k in range(nc):
+                rr[k] = np.sqrt(rr[k])
             hout[t], status[t] = _newton_h(rr, nc, hguess[i], radius[t], target, tol, maxit, kk, rsup)
 
 
@@ -286,105 +304,161 @@ def _densities(
     dvdx,
 ):
     # a symmetric list also holds the j that reach i only with their own larger h: beyond i's support
-    # (rsup h_i) every term below is zero, so those j are skipped (the bound a hair wider than q < rsup)
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        hi = h[i]
-        far2 = rsup * rsup * hi * hi * (1.0 + 1e-12)
-        sg = 0.0
-        sd = 0.0
-        sn = 0.0
-        dh = 0.0
-        dv = 0.0
-        cx = 0.0
-        cy = 0.0
-        cz = 0.0
-        # g_ab = -sum_j m_j (v_i - v_j)_a (grad_i W_ij)_b over own-species j (scalars: no allocation)
-        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
-        # M_bc = -sum_j m_j (r_ij)_b (grad_i W_ij)_c over the same j: g M^-1 is exact for any linear field
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        gas_i = species[i] == GAS
-        for k in range(offs[t], offs[t + 1]):
-            j = nbr[k]
-            dx, dy, dz, r2 = separation(pos, i, j, box)
-            if r2 > far2:
-                continue
-            r = np.sqrt(r2)
-            w = kernel_wk(r, hi, kk)
-            sn += w
-            if species[j] == species[i]:
-                dh += mass[j] * kernel_dwdhk(r, hi, kk)
-                if tgrad and j != i:
-                    c = mass[j] * kernel_fk(r, hi, kk)
-                    ux = c * (vel[i, 0] - vel[j, 0])
-                    uy = c * (vel[i, 1] - vel[j, 1])
-                    uz = c * (vel[i, 2] - vel[j, 2])
-                    g00 -= ux * dx
-                    g01 -= ux * dy
-                    g02 -= ux * dz
-                    g10 -= uy * dx
-                    g11 -= uy * dy
-                    g12 -= uy * dz
-                    g20 -= uz * dx
-                    g21 -= uz * dy
-                    g22 -= uz * dz
-                    m00 -= c * dx * dx
-                    m01 -= c * dx * dy
-                    m02 -= c * dx * dz
-                    m11 -= c * dy * dy
-                    m12 -= c * dy * dz
-                    m22 -= c * dz * dz
-            if species[j] == GAS:
-                sg += mass[j] * w
-                if vgrad and gas_i and j != i:  # m_j v_ij x / . grad_i W_ij(h_i)
-                    c = mass[j] * kernel_fk(r, hi, kk)
-                    vx = vel[i, 0] - vel[j, 0]
-                    vy = vel[i, 1] - vel[j, 1]
-                    vz = vel[i, 2] - vel[j, 2]
-                    dv -= c * (vx * dx + vy * dy + vz * dz)
-                    cx += c * (vy * dz - vz * dy)
-                    cy += c * (vz * dx - vx * dz)
-                    cz += c * (vx * dy - vy * dx)
-            else:
-                sd += mass[j] * w
-        rho_g[i] = sg
-        rho_d[i] = sd
-        numden[i] = sn
-        drho_own_dh[i] = dh
-        if vgrad:
-            if gas_i:
-                # 1 / (Omega_i rho_i), Omega = 1 + h / (3 rho) d rho / dh; h follows the number density of
-                # both species, so a gas particle among dust alone has Omega -> 0 (its own term only):
-                # then 1 / rho_i (and div v = curl v = 0 without gas neighbours)
-                orho = sg + hi / 3.0 * dh
-                norm = 1.0 / orho if orho > 0.1 * sg else 1.0 / sg
-                divv[i] = dv * norm
-                curlv[i] = np.sqrt(cx * cx + cy * cy + cz * cz) * norm
-            else:
-                divv[i] = 0.0
-                curlv[i] = 0.0
-        if tgrad:
-            _velocity_gradient(
-                dvdx,
-                i,
-                g00,
-                g01,
-                g02,
-                g10,
-                g11,
-                g12,
-                g20,
-                g21,
-                g22,
-                m00,
-                m01,
-                m02,
-                m11,
-                m12,
-                m22,
-                sg if gas_i else sd,
-                hi / 3.0 * dh,
+    # (rsup h_i) every term below is zero, so those j are skipped (the bound a hair wider than q < rsup).
+    # Per chunk of targets: a target's pairs gathered (each species' in its own index list), the kernel
+    # values in one loop without branches, then each sum over its pairs in list order: the sums of a loop
+    # that tested each pair's species, without its mispredictions
+    nt = targets.shape[0]
+    longest = 0
+    for t in range(nt):
+        longest = max(longest, offs[t + 1] - offs[t])
+    nchunk = min(nt, CHUNKS)
+    grad = vgrad or tgrad
+    for c in nb.prange(nchunk):
+        jj = np.empty(longest, np.int64)
+        d = np.empty((4, longest))
+        kv = np.empty((3, longest))  # W, dW/dh and (1/r) dW/dr with h_i
+        idx = np.empty((2, longest), np.int64)  # the gas pairs, then the dust pairs
+        sums = np.empty((2, 21))
+        for t in range(c * nt // nchunk, (c + 1) * nt // nchunk):
+            i = targets[t]
+            hi = h[i]
+            far2 = rsup * rsup * hi * hi * (1.0 + 1e-12)
+            m = 0
+            ng = 0
+            nd = 0
+            for k in range(offs[t], offs[t + 1]):  # each pair written, kept by advancing m (no branch)
+                j = nbr[k]
+                dx, dy, dz, r2 = separation(pos, i, j, box)
+                jj[m] = j
+                d[0, m] = dx
+                d[1, m] = dy
+                d[2, m] = dz
+                d[3, m] = r2
+                keep = r2 <= far2
+                gas = species[j] == GAS
+                idx[0, ng] = m
+                idx[1, nd] = m
+                ng += keep & gas
+                nd += keep & (not gas)
+                m += keep
+            own_kernel_values(d[3], m, hi, kk, grad, kv)
+            sn = 0.0
+            for k in range(m):
+                sn += kv[0, k]
+            gas_i = species[i] == GAS
+            # gas sums into sums[0], dust sums into sums[1]: m W, m dW/dh, div v, curl v (3), g (9), M (6)
+            _species_sums(
+                i, idx[0], ng, jj, d, kv, mass, vel, vgrad and gas_i, tgrad and gas_i, gas_i, sums[0]
             )
+            _species_sums(i, idx[1], nd, jj, d, kv, mass, vel, False, tgrad and not gas_i, not gas_i, sums[1])
+            sg = sums[0, 0]
+            sd = sums[1, 0]
+            own = sums[0] if gas_i else sums[1]
+            dh = own[1]
+            rho_g[i] = sg
+            rho_d[i] = sd
+            numden[i] = sn
+            drho_own_dh[i] = dh
+            if vgrad:
+                if gas_i:
+                    # 1 / (Omega_i rho_i), Omega = 1 + h / (3 rho) d rho / dh; h follows the number density
+                    # of both species, so a gas particle among dust alone has Omega -> 0 (its own term
+                    # only): then 1 / rho_i (and div v = curl v = 0 without gas neighbours)
+                    orho = sg + hi / 3.0 * dh
+                    norm = 1.0 / orho if orho > 0.1 * sg else 1.0 / sg
+                    divv[i] = own[2] * norm
+                    curlv[i] = np.sqrt(own[3] * own[3] + own[4] * own[4] + own[5] * own[5]) * norm
+                else:
+                    divv[i] = 0.0
+                    curlv[i] = 0.0
+            if tgrad:
+                _velocity_gradient(
+                    dvdx,
+                    i,
+                    own[6],
+                    own[7],
+                    own[8],
+                    own[9],
+                    own[10],
+                    own[11],
+                    own[12],
+                    own[13],
+                    own[14],
+                    own[15],
+                    own[16],
+                    own[17],
+                    own[18],
+                    own[19],
+                    own[20],
+                    sg if gas_i else sd,
+                    hi / 3.0 * dh,
+                )
+
+
+@nb.njit(cache=True)
+def _species_sums(i, idx, n, jj, d, kv, mass, vel, vgrad, tgrad, own, out):
+    """The sums of :func:`_densities` over the pairs idx[:n] of one species, in list order, into out:
+    sum m_j W, and where that species is i's own (``own``) sum m_j dW/dh; with ``vgrad`` the div v and curl v
+    sums, with ``tgrad`` the velocity gradient's g and M (the self pair left out of both; zeros where not
+    summed)."""
+    s = 0.0
+    dh = 0.0
+    dv = 0.0
+    cx = 0.0
+    cy = 0.0
+    cz = 0.0
+    # g_ab = -sum_j m_j (v_i - v_j)_a (grad_i W_ij)_b over own-species j (scalars: no allocation)
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+    # M_bc = -sum_j m_j (r_ij)_b (grad_i W_ij)_c over the same j: g M^-1 is exact for any linear field
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    for q in range(n):
+        k = idx[q]
+        j = jj[k]
+        mj = mass[j]
+        s += mj * kv[0, k]
+        if own:
+            dh += mj * kv[1, k]
+        if (vgrad or tgrad) and j != i:
+            dx = d[0, k]
+            dy = d[1, k]
+            dz = d[2, k]
+            c = mj * kv[2, k]
+            vx = vel[i, 0] - vel[j, 0]
+            vy = vel[i, 1] - vel[j, 1]
+            vz = vel[i, 2] - vel[j, 2]
+            if tgrad:
+                ux = c * vx
+                uy = c * vy
+                uz = c * vz
+                g00 -= ux * dx
+                g01 -= ux * dy
+                g02 -= ux * dz
+                g10 -= uy * dx
+                g11 -= uy * dy
+                g12 -= uy * dz
+                g20 -= uz * dx
+                g21 -= uz * dy
+                g22 -= uz * dz
+                m00 -= c * dx * dx
+                m01 -= c * dx * dy
+                m02 -= c * dx * dz
+                m11 -= c * dy * dy
+                m12 -= c * dy * dz
+                m22 -= c * dz * dz
+            if vgrad:  # m_j v_ij x / . grad_i W_ij(h_i)
+                dv -= c * (vx * dx + vy * dy + vz * dz)
+                cx += c * (vy * dz - vz * dy)
+                cy += c * (vz * dx - vx * dz)
+                cz += c * (vx * dy - vy * dx)
+    out[0] = s
+    out[1] = dh
+    out[2] = dv
+    out[3] = cx
+    out[4] = cy
+    out[5] = cz
+    out[6:15] = (g00, g01, g02, g10, g11, g12, g20, g21, g22)
+    out[15:21] = (m00, m01, m02, m11, m12, m22)
 
 
 def _own(species):

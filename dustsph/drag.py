@@ -50,9 +50,9 @@ import numba as nb
 import numpy as np
 
 from . import units
-from .kernel import drag_kernel_k
-from .neighbours import separation
-from .particles import DUST, GAS
+from .kernel import drag_kernel_k, drag_kernel_select
+from .neighbours import CHUNKS, separation
+from .particles import DUST
 
 DRAG_MODES = {"physical": 0, "constant-K": 1, "constant-ts": 2}
 REGIME_NAMES = ("epstein", "stokes_re<1", "stokes_1<re<800", "stokes_re>800")
@@ -95,6 +95,29 @@ def drag_pair_shape(r, r2, hi, hj, kernel_kind, kk):
 
 
 @nb.njit(cache=True, inline="always")
+def _shapes_loop(r2, hj, m, hi, kernel_kind, kk, out):
+    for k in range(m):
+        r = np.sqrt(r2[k])
+        h = hj[k]
+        hbar = 0.5 * (hi + h)
+        out[0, k] = 0.5 * (
+            drag_kernel_select(r, hi, kernel_kind, kk) + drag_kernel_select(r, h, kernel_kind, kk)
+        )
+        out[1, k] = r2[k] + ETA2 * hbar * hbar
+        out[2, k] = r
+
+
+@nb.njit(cache=True, inline="always")
+def pair_shapes(r2, hj, m, hi, kernel_kind, kk, out):
+    """:func:`drag_pair_shape` of the pairs k < m (distances sqrt(r2[k]), h_j = hj[k]) into out[0, k] and
+    out[1, k], and r into out[2, k]: the same values, from a loop without branches, one per kernel family."""
+    if kk == 0:
+        _shapes_loop(r2, hj, m, hi, kernel_kind, 0, out)
+    else:
+        _shapes_loop(r2, hj, m, hi, kernel_kind, 1, out)
+
+
+@nb.njit(cache=True, inline="always")
 def drag_pair_weight(pref, r, r2, hi, hj, kernel_kind, kk):
     """pref x Dbar_ij r^2 / (r^2 + eta^2 hbar^2), Dbar the mean of the pair's drag kernels with h_i and h_j:
     the one weight of every drag sum (the pair coefficients and their normalisation); symmetric in i, j."""
@@ -123,11 +146,11 @@ def pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_c
 def drag_pair(
     i,
     j,
-    r,
     r2,
+    dbar,
+    den,
     vel,
     mass,
-    h,
     species,
     rho_own,
     cs,
@@ -137,18 +160,14 @@ def drag_pair(
     lam_rho,
     k_const,
     ts_const,
-    kernel_kind,
-    kk,
 ):
-    """(c_ij, regime, Dbar_ij, r^2 + eta^2 hbar^2) of a pair of different species: c_ij = 3 m_j K_ij /
-    (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) before any normalisation (c_ij / m_j is symmetric, so
-    with backreaction the pair exchanges equal and opposite momentum), and the pair's :func:`drag_pair_shape`
-    for its normalisation weight."""
+    """(c_ij, regime) of a pair of different species, (dbar, den) its :func:`drag_pair_shape`:
+    c_ij = 3 m_j K_ij / (rho_d rho_g) Dbar_ij r^2 / (r^2 + eta^2 hbar^2) before any normalisation (c_ij / m_j
+    is symmetric, so with backreaction the pair exchanges equal and opposite momentum)."""
     d = i if species[i] == DUST else j
     g = j if species[i] == DUST else i
     kcoef, reg = pair_drag_coefficient(d, g, vel, rho_own, cs, mode, s, rho_int, lam_rho, k_const, ts_const)
-    dbar, den = drag_pair_shape(r, r2, h[i], h[j], kernel_kind, kk)
-    return 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / den, reg, dbar, den
+    return 3.0 * mass[j] * kcoef / (rho_own[d] * rho_own[g]) * dbar * r2 / den, reg
 
 
 @nb.njit(cache=True, parallel=True)
@@ -216,83 +235,107 @@ def pair_coefficients(
     and opposite pair by pair. ``uncovered``: the fraction of the target's drag pairs whose slopes differ in
     sign, left uncorrected by the limiter (0 without pairs)."""
     inline = own_norm and not backreaction
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        si = species[i]
-        tr = 0.0
-        ssum = 0.0
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        npair = 0
-        nun = 0
-        for k in range(offs[t], offs[t + 1]):
-            j = nbr[k]
-            coef[k] = 0.0
-            if species[j] == si:
-                continue
-            if si == GAS and not backreaction:
-                continue
-            dx, dy, dz, r2 = separation(pos, i, j, box)
-            if r2 == 0.0:
-                continue
-            r = np.sqrt(r2)
-            c, reg, dbar, den = drag_pair(
-                i,
-                j,
-                r,
-                r2,
-                vel,
-                mass,
-                h,
-                species,
-                rho_own,
-                cs,
-                mode,
-                s,
-                rho_int,
-                lam_rho,
-                k_const,
-                ts_const,
-                kernel_kind,
-                kk,
-            )
-            if si == DUST and reg >= 0:
-                regimes[t, reg] += 1
-            if inline:  # the pair's weight in S_i, with the kernels evaluated once
-                ssum += mass[j] / rho_own[j] * dbar * r2 / den
-            elif (
-                norm[0] >= 0.0
-            ):  # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
-                c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
-            coef[k] = c
-            tr += c
-            if limiter > 0 and c != 0.0:
-                sl, opposite = reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter)
-                npair += 1
-                if opposite and limiter == 1:
-                    nun += 1
-                f = c * sl / r
-                fx += f * dx
-                fy += f * dy
-                fz += f * dz
-        if inline and si == DUST:
-            norm[i] = ssum
-            tr = 0.0
+    nt = targets.shape[0]
+    longest = 0
+    for t in range(nt):
+        longest = max(longest, offs[t + 1] - offs[t])
+    nchunk = min(nt, CHUNKS)
+    for ch in nb.prange(nchunk):
+        # per chunk of targets: a target's drag pairs gathered, their kernel shapes in one loop without
+        # branches, then each pair's coefficient and the sums in list order
+        at = np.empty(longest, np.int64)  # list entry of each gathered pair
+        d = np.empty((4, longest))
+        hj = np.empty(longest)
+        sh = np.empty((3, longest))  # Dbar, r^2 + eta^2 hbar^2, r
+        for t in range(ch * nt // nchunk, (ch + 1) * nt // nchunk):
+            i = targets[t]
+            si = species[i]
+            m = 0
             for k in range(offs[t], offs[t + 1]):
-                if coef[k] != 0.0:
-                    coef[k] /= ssum
-                    tr += coef[k]
-            if npair:
-                fx /= ssum
-                fy /= ssum
-                fz /= ssum
-        trace[i] = tr
-        if limiter > 0:
-            frec[i, 0] = fx
-            frec[i, 1] = fy
-            frec[i, 2] = fz
-            uncovered[i] = nun / npair if npair else 0.0
+                coef[k] = 0.0
+            if si == DUST or backreaction:
+                for k in range(offs[t], offs[t + 1]):  # each pair written, kept by advancing m (no branch)
+                    j = nbr[k]
+                    dx, dy, dz, r2 = separation(pos, i, j, box)
+                    at[m] = k
+                    d[0, m] = dx
+                    d[1, m] = dy
+                    d[2, m] = dz
+                    d[3, m] = r2
+                    hj[m] = h[j]
+                    m += (species[j] != si) & (r2 != 0.0)
+            pair_shapes(d[3], hj, m, h[i], kernel_kind, kk, sh)
+            tr = 0.0
+            ssum = 0.0
+            fx = 0.0
+            fy = 0.0
+            fz = 0.0
+            npair = 0
+            nun = 0
+            for q in range(m):
+                k = at[q]
+                j = nbr[k]
+                r2 = d[3, q]
+                dbar = sh[0, q]
+                den = sh[1, q]
+                c, reg = drag_pair(
+                    i,
+                    j,
+                    r2,
+                    dbar,
+                    den,
+                    vel,
+                    mass,
+                    species,
+                    rho_own,
+                    cs,
+                    mode,
+                    s,
+                    rho_int,
+                    lam_rho,
+                    k_const,
+                    ts_const,
+                )
+                if si == DUST and reg >= 0:
+                    regimes[t, reg] += 1
+                if inline:  # the pair's weight in S_i, with the kernels evaluated once
+                    ssum += mass[j] / rho_own[j] * dbar * r2 / den
+                elif norm[0] >= 0.0:
+                    # backreaction: the symmetric mean keeps momentum exact; else the dust's own sum
+                    c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
+                coef[k] = c
+                tr += c
+                if limiter > 0 and c != 0.0:
+                    dx = d[0, q]
+                    dy = d[1, q]
+                    dz = d[2, q]
+                    r = sh[2, q]
+                    sl, opposite = reconstructed_slope(dvdx, i, j, dx, dy, dz, r, limiter)
+                    npair += 1
+                    if opposite and limiter == 1:
+                        nun += 1
+                    f = c * sl / r
+                    fx += f * dx
+                    fy += f * dy
+                    fz += f * dz
+            if inline and si == DUST:
+                norm[i] = ssum
+                tr = 0.0
+                for q in range(m):
+                    k = at[q]
+                    if coef[k] != 0.0:
+                        coef[k] /= ssum
+                        tr += coef[k]
+                if npair:
+                    fx /= ssum
+                    fy /= ssum
+                    fz /= ssum
+            trace[i] = tr
+            if limiter > 0:
+                frec[i, 0] = fx
+                frec[i, 1] = fy
+                frec[i, 2] = fz
+                uncovered[i] = nun / npair if npair else 0.0
 
 
 RECONSTRUCTIONS = {"none": 0, "mc": 1, "unlimited": 2}

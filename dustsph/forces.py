@@ -35,13 +35,12 @@ import numba as nb
 import numpy as np
 
 from .kernel import pair_gradients
-from .neighbours import separation
-from .particles import DUST, GAS
+from .neighbours import CHUNKS, separation
+from .particles import GAS
 
 SWITCHES = {"none": 0, "balsara": 1, "reconstructed": 2}  # av_switch codes of the compiled kernels
 
 ETA2 = 1e-3  # eta^2 / hbar^2 guard in the viscosity and drag denominators
-CHUNKS = 64  # the targets of a pair loop are split into this many chunks, each with its own buffers
 
 
 @nb.njit(cache=True, inline="always")
@@ -269,11 +268,9 @@ def hydro_accel(
             si = species[i]
             m = 0
             ng = 0
-            for k in range(offs[t], offs[t + 1]):
+            for k in range(offs[t], offs[t + 1]):  # each pair written, kept by advancing m (no branch)
                 j = nbr[k]
                 sj = species[j]
-                if j == i or (si == DUST and sj == DUST):
-                    continue
                 dx, dy, dz, r2 = separation(pos, i, j, box)
                 jj[m] = j
                 d[0, m] = dx
@@ -282,8 +279,9 @@ def hydro_accel(
                 d[3, m] = r2
                 hj[m] = h[j]
                 gg[ng] = m
-                ng += si == GAS and sj == GAS
-                m += 1
+                keep = (j != i) & ((si == GAS) | (sj == GAS))
+                ng += keep & (si == GAS) & (sj == GAS)
+                m += keep
             pair_gradients(d[3], hj, m, h[i], kk, f)
             for k in range(m):
                 cs_[0, k] = mixed_pair(

@@ -173,6 +173,34 @@ def pair_gradients(r2, hj, m, hi, kk, f):
 
 
 @nb.njit(cache=True, inline="always")
+def _own_values(r2, m, h, kk, grad, out):
+    """The loop of :func:`own_kernel_values` for one family (kk a constant where it is inlined)."""
+    h3 = h * h * h
+    h4 = h * h * h * h
+    h5 = h * h * h * h * h
+    for k in range(m):
+        r = np.sqrt(r2[k])
+        q = r / h
+        w = wk_select(q, kk)
+        dw = dwk_select(q, kk)
+        out[0, k] = w / h3
+        out[1, k] = -(3.0 * w + q * dw) / h4
+        if grad:
+            qc = 1e-6 if q < 1e-6 else q
+            out[2, k] = dwk_select(qc, kk) / (qc * h5)
+
+
+@nb.njit(cache=True, inline="always")
+def own_kernel_values(r2, m, h, kk, grad, out):
+    """out[0, k], out[1, k] (and with ``grad`` out[2, k]) = :func:`kernel_wk`, :func:`kernel_dwdhk` (and
+    :func:`kernel_fk`) at (sqrt(r2[k]), h) for k < m: the same values, from a loop without branches on r."""
+    if kk == 0:
+        _own_values(r2, m, h, 0, grad, out)
+    else:
+        _own_values(r2, m, h, 1, grad, out)
+
+
+@nb.njit(cache=True, inline="always")
 def kernel_wk(r, h, kk):
     return wk(r / h, kk) / (h * h * h)
 
@@ -213,6 +241,14 @@ def drag_kernel_k(r, h, kind, kk):
     if kind == 1:
         return w
     return (_CD0 if kk == 0 else _CD1) * q * q * w
+
+
+@nb.njit(cache=True, inline="always")
+def drag_kernel_select(r, h, kind, kk):
+    """:func:`drag_kernel_k` without branches on r (:func:`wk_select`): bitwise the same values."""
+    q = r / h
+    w = wk_select(q, kk) / (h * h * h)
+    return w if kind == 1 else (_CD0 if kk == 0 else _CD1) * q * q * w
 
 
 @nb.njit(cache=True, inline="always")

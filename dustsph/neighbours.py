@@ -28,6 +28,9 @@ import numba as nb
 import numpy as np
 
 LEAF = 12
+# the targets of a pair loop (densities, forces, drag) are split into this many chunks, each with its own
+# buffers for the gathered pairs; their results do not depend on it
+CHUNKS = 64
 IDX = np.int32  # particle indices in the candidate and neighbour lists (half the memory traffic of int64)
 
 
@@ -424,10 +427,9 @@ def _walk_group(glo, ghi, grad, mode, pos, box, idx, start, end, left, right, lo
                 pt[0] = pos[j, 0]
                 pt[1] = pos[j, 1]
                 pt[2] = pos[j, 2]
-                if _gap2(glo, ghi, pt, pt, box) < lim * lim:
-                    if cnt < room:
-                        out[cnt] = j
-                    cnt += 1
+                if cnt < room:  # written before the test, kept by advancing the count: no mispredicted
+                    out[cnt] = j  # branch (a j not taken is overwritten or left beyond the count)
+                cnt += _gap2(glo, ghi, pt, pt, box) < lim * lim
         else:
             stack[sp] = left[node]
             stack[sp + 1] = right[node]
@@ -586,10 +588,12 @@ def select_pairs(targets, gstart, coffs, cand, pos, box, h, radius, mode):
         for t in range(gstart[g], gstart[g + 1]):
             base = moffs[g] + (t - gstart[g]) * nc
             d = offs[t]
-            for k in range(nc):
-                if mask[base + k]:
-                    nbr[d] = cand[coffs[g] + k]
-                    d += 1
+            end = offs[t + 1]
+            for k in range(nc):  # each candidate written, the slot advanced where the mask is set: no
+                if d == end:  # mispredicted branch; the candidates after the last pair write nothing
+                    break
+                nbr[d] = cand[coffs[g] + k]
+                d += mask[base + k]
     return offs, nbr
 
 

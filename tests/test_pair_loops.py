@@ -6,13 +6,18 @@ against the branching ones, bitwise."""
 import numpy as np
 import pytest
 
+from dustsph.density import compute_densities
+from dustsph.drag import drag_pair, drag_pair_shape, pair_coefficients, reconstructed_slope
 from dustsph.forces import hydro_accel, hydro_pair, reconstructed_vdotr
 from dustsph.kernel import (
     dwk,
     dwk_select,
     kernel_code,
+    kernel_dwdhk,
     kernel_fk,
     kernel_fk_select,
+    kernel_wk,
+    own_kernel_values,
     pair_gradients,
     support,
     wk,
@@ -76,6 +81,10 @@ def test_branch_free_kernel_shapes_are_bitwise_the_branching_ones():
         ]
         assert np.array_equal(f[:, :250], np.array(want))
         assert not f[:, 250:].any()  # nothing written beyond m
+        kv = np.zeros((3, 300))
+        own_kernel_values(r2, 250, 0.9, kk, True, kv)
+        want = [[fn(np.sqrt(x), 0.9, kk) for x in r2[:250]] for fn in (kernel_wk, kernel_dwdhk, kernel_fk)]
+        assert np.array_equal(kv[:, :250], np.array(want)) and not kv[:, 250:].any()
 
 
 def _pair_reference(i, j, dx, dy, dz, r2, fi, fj, a, zeta, beta, all_pairs, gradh, recon, noise, inv_rho_int):
@@ -186,3 +195,192 @@ def test_hydro_accel_is_the_pair_terms_summed_in_list_order(kernel, terms):
     others = np.setdiff1d(np.arange(n), targets)
     assert (acc[others] == 7.0).all() and (vsig[others] == 7.0).all()  # only the targets are written
     assert (ref_vsig[targets] > 0).sum() > 10 and np.abs(ref_acc[targets]).min() > 0
+
+
+def _densities_reference(a, targets, kk):
+    """rho_g, rho_d, n, d rho_own / dh, div v, |curl v| and the velocity gradients of compute_densities,
+    pair by pair with branches on the species, summed in list order."""
+    from dustsph.density import _velocity_gradient
+
+    n = len(a["h"])
+    out = np.zeros((6, n))
+    dvdx = np.zeros((n, 9))
+    pos, h, sp, mass, vel = a["pos"], a["h"], a["species"], a["mass"], a["vel"]
+    rs = support(kk)
+    for t, i in enumerate(targets):
+        hi = h[i]
+        far2 = rs * rs * hi * hi * (1.0 + 1e-12)
+        sg = sd = sn = dh = dv = cx = cy = cz = 0.0
+        g = [0.0] * 9
+        m = [0.0] * 6
+        for k in range(a["offs"][t], a["offs"][t + 1]):
+            j = int(a["nbr"][k])
+            dx, dy, dz = pos[i] - pos[j]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 > far2:
+                continue
+            r = np.sqrt(r2)
+            w = kernel_wk(r, hi, kk)
+            sn += w
+            if sp[j] == sp[i]:
+                dh += mass[j] * kernel_dwdhk(r, hi, kk)
+                if j != i:
+                    c = mass[j] * kernel_fk(r, hi, kk)
+                    u = [c * (vel[i, b] - vel[j, b]) for b in range(3)]
+                    for ab, (ua, x) in enumerate((ua, x) for ua in u for x in (dx, dy, dz)):
+                        g[ab] -= ua * x
+                    for e, (x, y) in enumerate(((dx, dx), (dx, dy), (dx, dz), (dy, dy), (dy, dz), (dz, dz))):
+                        m[e] -= c * x * y
+            if sp[j] == GAS:
+                sg += mass[j] * w
+                if sp[i] == GAS and j != i:
+                    c = mass[j] * kernel_fk(r, hi, kk)
+                    vx, vy, vz = vel[i] - vel[j]
+                    dv -= c * (vx * dx + vy * dy + vz * dz)
+                    cx += c * (vy * dz - vz * dy)
+                    cy += c * (vz * dx - vx * dz)
+                    cz += c * (vx * dy - vy * dx)
+            else:
+                sd += mass[j] * w
+        out[:4, i] = sg, sd, sn, dh
+        if sp[i] == GAS:
+            orho = sg + hi / 3.0 * dh
+            norm = 1.0 / orho if orho > 0.1 * sg else 1.0 / sg
+            out[4, i] = dv * norm
+            out[5, i] = np.sqrt(cx * cx + cy * cy + cz * cz) * norm
+        _velocity_gradient(dvdx, i, *g, *m, sg if sp[i] == GAS else sd, hi / 3.0 * dh)
+    return out, dvdx
+
+
+@pytest.mark.parametrize("kernel", ["M4", "M6"])
+def test_densities_are_the_pair_terms_summed_in_list_order(kernel):
+    kk = kernel_code(kernel)
+    a = _cloud(9, kk=kk)
+    n = len(a["h"])
+    targets = np.arange(n)[1::2].copy()
+    offs = np.concatenate([[0], np.cumsum(np.diff(a["offs"])[targets])]).astype(np.int64)
+    nbr = np.concatenate([a["nbr"][a["offs"][t] : a["offs"][t + 1]] for t in targets])
+    sub = a | {"offs": offs, "nbr": nbr}
+    out = tuple(np.full(n, 7.0) for _ in range(4))
+    vgrad = (np.full(n, 7.0), np.full(n, 7.0))
+    dvdx = np.full((n, 9), 7.0)
+    compute_densities(
+        a["pos"], a["h"], a["mass"], a["species"], np.zeros(3), targets, offs, nbr, kk=kk, vel=a["vel"],
+        vgrad=vgrad, out=out, dvdx=dvdx,
+    )  # fmt: skip
+    ref, ref_dvdx = _densities_reference(sub, targets, kk)
+    got = np.array([*out, *vgrad])
+    assert np.array_equal(got[:, targets], ref[:, targets])
+    assert np.array_equal(dvdx[targets], ref_dvdx[targets])
+    others = np.setdiff1d(np.arange(n), targets)
+    assert (got[:, others] == 7.0).all() and (dvdx[others] == 7.0).all()
+    gas = targets[a["species"][targets] == GAS]
+    assert np.abs(ref[4, gas]).min() > 0 and (ref[1, targets] > 0).mean() > 0.9  # div v, both species
+    # without the velocity terms: the same densities
+    plain = compute_densities(
+        a["pos"], a["h"], a["mass"], a["species"], np.zeros(3), targets, offs, nbr, kk=kk
+    )
+    assert np.array_equal(np.array(plain)[:, targets], ref[:4, targets])
+
+
+def _coefficients_reference(a, targets, kk, kind, mode, backreaction, norm, own_norm, limiter):
+    """pair_coefficients entry by entry with branches (the drag kernels through drag_pair_shape)."""
+    sp, h, pos, mass, rho = a["species"], a["h"], a["pos"], a["mass"], a["rho_own"]
+    n = len(h)
+    coef = np.zeros(len(a["nbr"]))
+    regimes = np.zeros((len(targets), 4), np.int64)
+    trace = np.zeros(n)
+    frec = np.zeros((n, 3))
+    unc = np.zeros(n)
+    norm = norm.copy()
+    inline = own_norm and not backreaction
+    for t, i in enumerate(targets):
+        tr = ssum = 0.0
+        fx = fy = fz = 0.0
+        npair = nun = 0
+        for k in range(a["offs"][t], a["offs"][t + 1]):
+            j = int(a["nbr"][k])
+            if sp[j] == sp[i] or (sp[i] == GAS and not backreaction):
+                continue
+            dx, dy, dz = pos[i] - pos[j]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 == 0.0:
+                continue
+            r = np.sqrt(r2)
+            dbar, den = drag_pair_shape(r, r2, h[i], h[j], kind, kk)
+            c, reg = drag_pair(
+                i, j, r2, dbar, den, a["vel"], mass, sp, rho, a["cs"], mode, 2e-3, 1.0, 0.5, 1.3, 0.4
+            )
+            if sp[i] == DUST and reg >= 0:
+                regimes[t, reg] += 1
+            if inline:
+                ssum += mass[j] / rho[j] * dbar * r2 / den
+            elif norm[0] >= 0.0:
+                c /= 0.5 * (norm[i] + norm[j]) if backreaction else norm[i]
+            coef[k] = c
+            tr += c
+            if limiter > 0 and c != 0.0:
+                sl, opposite = reconstructed_slope(a["dvdx"], i, j, dx, dy, dz, r, limiter)
+                npair += 1
+                nun += opposite and limiter == 1
+                f = c * sl / r
+                fx += f * dx
+                fy += f * dy
+                fz += f * dz
+        if inline and sp[i] == DUST:
+            norm[i] = ssum
+            tr = 0.0
+            for k in range(a["offs"][t], a["offs"][t + 1]):
+                if coef[k] != 0.0:
+                    coef[k] /= ssum
+                    tr += coef[k]
+            if npair:
+                fx, fy, fz = fx / ssum, fy / ssum, fz / ssum
+        trace[i] = tr
+        if limiter > 0:
+            frec[i] = fx, fy, fz
+            unc[i] = nun / npair if npair else 0.0
+    return coef, regimes, trace, frec, unc, norm
+
+
+@pytest.mark.parametrize(
+    "kernel, kind, mode, backreaction, own_norm, limiter",
+    [
+        ("M4", 0, 0, False, True, 1),  # the disc default: physical drag, dust rows normalised, MC slopes
+        ("M6", 1, 0, False, False, 0),
+        ("M4", 0, 2, True, False, 2),  # backreaction with the symmetric normalisation
+        ("M6", 0, 1, True, False, 1),
+    ],
+)
+def test_drag_coefficients_are_the_pair_terms_in_list_order(
+    kernel, kind, mode, backreaction, own_norm, limiter
+):
+    kk = kernel_code(kernel)
+    a = _cloud(13, kk=kk)
+    n = len(a["h"])
+    targets = np.arange(n)[::2].copy()
+    offs = np.concatenate([[0], np.cumsum(np.diff(a["offs"])[targets])]).astype(np.int64)
+    nbr = np.concatenate([a["nbr"][a["offs"][t] : a["offs"][t + 1]] for t in targets])
+    sub = a | {"offs": offs, "nbr": nbr}
+    rng = np.random.default_rng(2)
+    norm = rng.uniform(0.8, 1.2, n) if (backreaction or not own_norm) and mode != 1 else np.zeros(n)
+    if mode == 1:
+        norm = np.array([-1.0])  # no normalisation
+    ref = _coefficients_reference(sub, targets, kk, kind, mode, backreaction, norm, own_norm, limiter)
+    coef = np.full(len(nbr), 7.0)
+    regimes = np.zeros((len(targets), 4), np.int64)
+    trace = np.full(n, 7.0)
+    frec = np.zeros((n, 3))
+    unc = np.zeros(n)
+    got_norm = norm.copy()
+    pair_coefficients(
+        targets, offs, nbr, a["pos"], a["vel"], a["mass"], a["h"], a["species"], np.zeros(3), a["rho_own"],
+        a["cs"], mode, 2e-3, 1.0, 0.5, 1.3, 0.4, kind, kk, backreaction, got_norm, coef, regimes, trace,
+        own_norm, a["dvdx"], limiter, frec, unc,
+    )  # fmt: skip
+    assert np.array_equal(coef, ref[0])
+    assert np.array_equal(regimes, ref[1])
+    assert np.array_equal(trace[targets], ref[2][targets])
+    assert np.array_equal(frec, ref[3]) and np.array_equal(unc, ref[4])
+    assert np.array_equal(got_norm, ref[5])
+    assert (coef != 0).sum() > 100

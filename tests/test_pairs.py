@@ -6,7 +6,7 @@ and without grad-h terms. Tolerance: round-off (1e-14 relative)."""
 import numpy as np
 import pytest
 
-from dustsph.drag import drag_pair, drag_pair_weight
+from dustsph.drag import drag_pair, drag_pair_shape, drag_pair_weight
 from dustsph.forces import hydro_pair
 from dustsph.kernel import kernel_code, kernel_fk
 from dustsph.particles import DUST, GAS
@@ -102,27 +102,14 @@ def test_drag_pair_coefficients_are_symmetric(kernel, kind, mode):
         r = np.sqrt(r2)
         # s, rho_int, lam_rho chosen so that the physical mode visits Epstein and the Stokes regimes
         s, rho_int, lam_rho = rng.choice([1e-3, 1.0, 30.0]), 1.0, 0.5
-        args = (
-            a["vel"],
-            a["mass"],
-            a["h"],
-            a["species"],
-            a["rho_own"],
-            a["cs"],
-            mode,
-            s,
-            rho_int,
-            lam_rho,
-            1.3,
-            0.4,
-            kind,
-            kk,
-        )
-        cij, rij, _, _ = drag_pair(0, 1, r, r2, *args)
-        cji, rji, _, _ = drag_pair(1, 0, r, r2, *args)
+        hi, hj = a["h"]
+        args = (a["vel"], a["mass"], a["species"], a["rho_own"], a["cs"], mode, s, rho_int, lam_rho, 1.3, 0.4)
+        dbar, den = drag_pair_shape(r, r2, hi, hj, kind, kk)
+        assert (dbar, den) == drag_pair_shape(r, r2, hj, hi, kind, kk)
+        cij, rij = drag_pair(0, 1, r2, dbar, den, *args)
+        cji, rji = drag_pair(1, 0, r2, dbar, den, *args)
         assert cij > 0 and rij == rji and (rij >= 0) == (mode == 0)
         assert cij / a["mass"][1] == pytest.approx(cji / a["mass"][0], rel=RTOL, abs=0)
-        hi, hj = a["h"]
         assert drag_pair_weight(1.0, r, r2, hi, hj, kind, kk) == drag_pair_weight(
             1.0, r, r2, hj, hi, kind, kk
         )
