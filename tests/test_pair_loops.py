@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from dustsph.density import compute_densities
-from dustsph.drag import drag_pair, drag_pair_shape, pair_coefficients, reconstructed_slope
+from dustsph.drag import drag_pair, drag_pair_shape, implicit_dust, pair_coefficients, reconstructed_slope
 from dustsph.forces import hydro_accel, hydro_pair, reconstructed_vdotr
 from dustsph.kernel import (
     dwk,
@@ -384,3 +384,74 @@ def test_drag_coefficients_are_the_pair_terms_in_list_order(
     assert np.array_equal(frec, ref[3]) and np.array_equal(unc, ref[4])
     assert np.array_equal(got_norm, ref[5])
     assert (coef != 0).sum() > 100
+
+
+def test_implicit_drag_is_the_pair_sums_in_list_order():
+    """implicit_dust against its loop written in Python with the zero coefficients skipped by a branch:
+    the same velocities to the last bit (with substeps, a closing-kick shift and the forcing)."""
+    a = _cloud(17)
+    n = len(a["h"])
+    rng = np.random.default_rng(4)
+    targets = np.flatnonzero(a["species"] == DUST)[::2].copy()
+    rows = targets.copy()  # rows of the full lists
+    offs, nbr, pos = a["offs"], a["nbr"], a["pos"]
+    coef = np.where(a["species"][nbr] == GAS, rng.uniform(0.5, 2.0, len(nbr)), 0.0)
+    vbase = rng.normal(size=(n, 3))
+    acc = rng.normal(size=(n, 3))
+    frec = rng.normal(size=(n, 3))
+    shift = rng.uniform(0.0, 0.1, len(targets))
+    tau = rng.uniform(0.05, 0.1, len(targets))
+    nsub = rng.integers(1, 4, len(targets))
+    vout = np.full((n, 3), 7.0)
+    args = (coef, a["vel"], vbase, shift, acc, tau, nsub, vout, True, frec)
+    implicit_dust(targets, rows, offs, nbr, pos, np.zeros(3), *args)
+    for t, i in enumerate(targets):
+        dt = tau[t] / nsub[t]
+        m = np.zeros(6)
+        b0 = np.zeros(3)
+        ba = np.zeros(3)
+        for k in range(offs[i], offs[i + 1]):
+            c = coef[k]
+            if c == 0.0:
+                continue
+            j = nbr[k]
+            d = pos[i] - pos[j]
+            r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            cv = [c * d[0] / r2, c * d[1] / r2, c * d[2] / r2]
+            for e, (x, y) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+                m[e] += cv[x] * d[y]
+            sh = shift[t]
+            pv = (vbase[j, 0] - sh * acc[j, 0]) * d[0] + (vbase[j, 1] - sh * acc[j, 1]) * d[1]
+            pv = pv + (vbase[j, 2] - sh * acc[j, 2]) * d[2]
+            pa = acc[j, 0] * d[0] + acc[j, 1] * d[1] + acc[j, 2] * d[2]
+            for x in range(3):
+                b0[x] += cv[x] * pv
+                ba[x] += cv[x] * pa
+        a00, a01, a02, a11, a12, a22 = (
+            1.0 + dt * m[0],
+            dt * m[1],
+            dt * m[2],
+            1.0 + dt * m[3],
+            dt * m[4],
+            1.0 + dt * m[5],
+        )
+        c00 = a11 * a22 - a12 * a12
+        c01 = a02 * a12 - a01 * a22
+        c02 = a01 * a12 - a02 * a11
+        c11 = a00 * a22 - a02 * a02
+        c12 = a01 * a02 - a00 * a12
+        c22 = a00 * a11 - a01 * a01
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        ax = acc[i] + frec[i]
+        v = a["vel"][i].copy()
+        for sub in range(nsub[t]):
+            f = (sub + 1) * dt
+            r = [v[x] + dt * ax[x] + dt * (b0[x] + f * ba[x]) for x in range(3)]
+            v = [
+                (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det,
+                (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det,
+                (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det,
+            ]
+        assert np.array_equal(vout[i], np.array(v)), i
+    others = np.setdiff1d(np.arange(n), targets)
+    assert (vout[others] == 7.0).all()
