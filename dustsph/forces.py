@@ -67,7 +67,6 @@ def hydro_pair(
     all_pairs,
     gradh,
     omega,
-    kk,
     fsw,
     recon,
     noise,
@@ -255,8 +254,9 @@ def hydro_accel(
         longest = max(longest, offs[t + 1] - offs[t])
     nchunk = min(nt, CHUNKS)
     for c in nb.prange(nchunk):
-        # per chunk of targets: the pairs of a target gathered (and dust-dust pairs dropped), their kernel
-        # gradients in one loop without branches (SIMD), then the sums in list order as pair by pair
+        # per chunk of targets: the pairs of a target gathered (the self pair and dust-dust pairs dropped),
+        # their kernel gradients and terms in loops without branches on the pairs' values, then the sums in
+        # list order, as pair by pair
         jj = np.empty(longest, np.int64)
         d = np.empty((4, longest))
         f = np.empty((2, longest))

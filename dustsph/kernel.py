@@ -113,7 +113,7 @@ def dwk(q, kk):
 @nb.njit(cache=True, inline="always")
 def wk_select(q, kk):
     """:func:`wk` without branches on q (every piece computed, the right one selected): bitwise the same
-    values, and a loop over pairs that calls it can run on the SIMD lanes."""
+    values, and a loop over pairs that calls it has no branch on the pairs' distances to mispredict."""
     if kk == 0:
         t = 2.0 - q
         inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q

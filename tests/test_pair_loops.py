@@ -155,7 +155,7 @@ def _compiled_pair(
 ):
     return hydro_pair(
         i, j, dx, dy, dz, r2, fi, fj, a["vel"], a["mass"], a["h"], a["species"], a["rho_own"], a["pres"],
-        a["cs"], a["theta"], inv_rho_int, zeta, beta, all_pairs, gradh, a["omega"], kk, a["fsw"], recon,
+        a["cs"], a["theta"], inv_rho_int, zeta, beta, all_pairs, gradh, a["omega"], a["fsw"], recon,
         noise, a["dvdx"],
     )  # fmt: skip
 

@@ -61,7 +61,6 @@ def _hydro(i, j, d, r2, a, kk, gradh):
         True,
         gradh,
         a["omega"],
-        kk,
         a["fsw"],
         False,
         0.0,
