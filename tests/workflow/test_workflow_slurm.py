@@ -38,6 +38,15 @@ from workflow_helpers import REPO, TINY, job_counts, run_snakemake, snakemake_cm
 
 CONF = Path("/etc/slurm/slurm.conf")
 MARKER = "# written by dustsph tests/workflow/test_workflow_slurm.py"
+# the tiny study with shorter runs for the profile test (relax and dust a single output step each)
+SHORT_RUNS = """
+relax:
+  duration: 100yr
+  dt_out: 100yr
+dust:
+  duration: 100yr
+  dt_out: 100yr
+"""
 BINARIES = ("munged", "munge", "slurmctld", "slurmd", "sbatch", "squeue", "sinfo", "scancel", "scontrol")
 
 
@@ -181,13 +190,18 @@ PartitionName=debug Nodes={host} Default=YES MaxTime=INFINITE State=UP
 
 
 def test_slurm_profile_runs_the_tiny_study(slurm_cluster, workdir):
-    """Every job of the tiny study goes through sbatch (status from squeue, no accounting database)."""
+    """Every job of the tiny study goes through sbatch (status from squeue, no accounting database). The
+    runs are shortened (the plumbing is under test, not the physics): the executor's status checks back off
+    by 10 s each time no job has finished, so every long job costs far more than its run here."""
+    short = workdir / "short.yaml"
+    short.write_text(SHORT_RUNS)
     proc = run_snakemake(
         workdir,
         "--workflow-profile",
         REPO / "workflow" / "profiles" / "slurm",
         "--configfile",
         TINY,
+        short,
         "--slurm-status-command",
         "squeue",
         "--slurm-init-seconds-before-status-checks",
