@@ -77,3 +77,56 @@ def test_release_gives_fragmented_free_pages_back():
     assert fragmented - base > 120, (base, fragmented)
     assert fragmented - trimmed > 100, (base, fragmented, trimmed)
     assert len(kept) == 1250
+
+
+_SECOND_BLOCK_FAULTS = """
+import ctypes, resource, sys
+from dustsph import memory
+
+if sys.argv[1] == "keep":
+    memory.keep_heap_pages()
+libc = ctypes.CDLL(None)
+libc.malloc.restype = ctypes.c_void_p
+libc.free.argtypes = [ctypes.c_void_p]
+
+
+def faults_of_a_block():
+    # 64 MB, written whole, as numba's allocations (numpy's own ask the kernel for huge pages)
+    f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    p = libc.malloc(64 << 20)
+    ctypes.memset(p, 1, 64 << 20)
+    libc.free(p)
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0
+
+
+faults_of_a_block()
+print(faults_of_a_block())
+"""
+
+
+@pytest.mark.skipif(memory._MALLOPT is None, reason="the C library has no mallopt")
+def test_kept_heap_pages_come_back_without_page_faults():
+    """After keep_heap_pages a block freed and allocated again takes the heap's pages back: the second 64 MB
+    block costs (almost) no page faults, where glibc's defaults map it anew and the kernel faults in and
+    zeroes each of its 16 384 pages (what every block substep paid for its arrays at high resolution)."""
+    import subprocess
+    import sys
+
+    def faults(mode):
+        r = subprocess.run(
+            [sys.executable, "-c", _SECOND_BLOCK_FAULTS, mode], capture_output=True, text=True, check=True
+        )
+        return int(r.stdout)
+
+    default, kept = faults("default"), faults("keep")
+    assert default > 8000, default
+    assert kept < default / 20, (kept, default)
+
+
+def test_keep_heap_pages_sets_both_thresholds_once(monkeypatch):
+    calls = []
+    monkeypatch.setattr(memory, "_MALLOPT", lambda param, value: calls.append((param, value)) or 1)
+    monkeypatch.setattr(memory, "_kept", False)
+    memory.keep_heap_pages()
+    memory.keep_heap_pages()
+    assert sorted(calls) == [(-3, memory.HEAP_KEEP), (-1, memory.HEAP_KEEP)]
