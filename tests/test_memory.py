@@ -2,7 +2,8 @@
 passed since the last time (dustsph.memory, Simulation.new_tree): without it a long
 block-step run's RSS grew with its substeps (glibc keeps the freed, fragmented space of the arrays allocated
 per substep; measured 576 MB instead of 273 MB for 25 000 + 25 000 particles at R_in = 0.5 au over 1000 yr,
-benchmarks/README.md)."""
+benchmarks/README.md). Between those trims a run keeps the freed pages in the heap (keep_heap_pages), so
+that the next substep's arrays do not fault them in again."""
 
 import numpy as np
 import pytest
@@ -124,6 +125,7 @@ def test_kept_heap_pages_come_back_without_page_faults():
 
 
 def test_keep_heap_pages_sets_both_thresholds_once(monkeypatch):
+    """The trim and mmap thresholds, each to HEAP_KEEP, on the first call only."""
     calls = []
     monkeypatch.setattr(memory, "_MALLOPT", lambda param, value: calls.append((param, value)) or 1)
     monkeypatch.setattr(memory, "_kept", False)
