@@ -40,51 +40,88 @@ def substep_count(x, y, z, h, gm, c_g, c_orb, dt):
     return max(n, 1)
 
 
-@nb.njit(cache=True, parallel=True)
-def drift_in_star_field(targets, pos, vel, h, gm, c_g, c_orb, dt, nsub_out):
-    """Advance positions and velocities of ``targets`` by dt under star gravity (per-particle leapfrog)."""
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        x = pos[i, 0]
-        y = pos[i, 1]
-        z = pos[i, 2]
-        vx = vel[i, 0]
-        vy = vel[i, 1]
-        vz = vel[i, 2]
-        n = substep_count(x, y, z, h[i], gm, c_g, c_orb, dt)
-        d = dt / n
+# below this many rows a drift runs serially: alone the crossover lies near 1 000 rows, and a parallel region
+# on cores shared with other runs waits for its threads (benchmarks/README.md)
+PARALLEL_MIN_ROWS = 2000
+
+
+@nb.njit(cache=True, inline="always")
+def _leapfrog_row(i, pos, vel, h, gm, c_g, c_orb, dt):
+    """Sub-cycled kick-drift-kick leapfrog of particle i over dt; returns its substep count."""
+    x = pos[i, 0]
+    y = pos[i, 1]
+    z = pos[i, 2]
+    vx = vel[i, 0]
+    vy = vel[i, 1]
+    vz = vel[i, 2]
+    n = substep_count(x, y, z, h[i], gm, c_g, c_orb, dt)
+    d = dt / n
+    gx, gy, gz = _grav(x, y, z, gm)
+    for s in range(n):
+        vx += 0.5 * d * gx
+        vy += 0.5 * d * gy
+        vz += 0.5 * d * gz
+        x += d * vx
+        y += d * vy
+        z += d * vz
         gx, gy, gz = _grav(x, y, z, gm)
-        for s in range(n):
-            vx += 0.5 * d * gx
-            vy += 0.5 * d * gy
-            vz += 0.5 * d * gz
-            x += d * vx
-            y += d * vy
-            z += d * vz
-            gx, gy, gz = _grav(x, y, z, gm)
-            vx += 0.5 * d * gx
-            vy += 0.5 * d * gy
-            vz += 0.5 * d * gz
-        pos[i, 0] = x
-        pos[i, 1] = y
-        pos[i, 2] = z
-        vel[i, 0] = vx
-        vel[i, 1] = vy
-        vel[i, 2] = vz
-        nsub_out[t] = n
+        vx += 0.5 * d * gx
+        vy += 0.5 * d * gy
+        vz += 0.5 * d * gz
+    pos[i, 0] = x
+    pos[i, 1] = y
+    pos[i, 2] = z
+    vel[i, 0] = vx
+    vel[i, 1] = vy
+    vel[i, 2] = vz
+    return n
+
+
+@nb.njit(cache=True)
+def _leapfrog_serial(targets, pos, vel, h, gm, c_g, c_orb, dt, nsub_out):
+    for t in range(targets.shape[0]):
+        nsub_out[t] = _leapfrog_row(targets[t], pos, vel, h, gm, c_g, c_orb, dt)
 
 
 @nb.njit(cache=True, parallel=True)
+def _leapfrog_parallel(targets, pos, vel, h, gm, c_g, c_orb, dt, nsub_out):
+    for t in nb.prange(targets.shape[0]):
+        nsub_out[t] = _leapfrog_row(targets[t], pos, vel, h, gm, c_g, c_orb, dt)
+
+
+def drift_in_star_field(targets, pos, vel, h, gm, c_g, c_orb, dt, nsub_out):
+    """Advance positions and velocities of ``targets`` by dt under star gravity (per-particle leapfrog);
+    ``nsub_out[t]``: the substeps of targets[t]."""
+    f = _leapfrog_parallel if len(targets) >= PARALLEL_MIN_ROWS else _leapfrog_serial
+    f(targets, pos, vel, h, gm, c_g, c_orb, dt, nsub_out)
+
+
+@nb.njit(cache=True, inline="always")
+def _free_row(i, pos, vel, dt, box):
+    for k in range(3):
+        x = pos[i, k] + dt * vel[i, k]
+        L = box[k]
+        if L > 0.0:
+            x -= L * np.floor(x / L + 0.5)
+        pos[i, k] = x
+
+
+@nb.njit(cache=True)
+def _free_serial(targets, pos, vel, dt, box):
+    for t in range(targets.shape[0]):
+        _free_row(targets[t], pos, vel, dt, box)
+
+
+@nb.njit(cache=True, parallel=True)
+def _free_parallel(targets, pos, vel, dt, box):
+    for t in nb.prange(targets.shape[0]):
+        _free_row(targets[t], pos, vel, dt, box)
+
+
 def drift_free(targets, pos, vel, dt, box):
     """Straight drift (no gravity), wrapping into periodic boxes [-L/2, L/2)."""
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        for k in range(3):
-            x = pos[i, k] + dt * vel[i, k]
-            L = box[k]
-            if L > 0.0:
-                x -= L * np.floor(x / L + 0.5)
-            pos[i, k] = x
+    f = _free_parallel if len(targets) >= PARALLEL_MIN_ROWS else _free_serial
+    f(targets, pos, vel, dt, box)
 
 
 @nb.njit(cache=True, inline="always")
@@ -205,20 +242,33 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
     return x, y, z, fd * x0 + gd * vx0, fd * y0 + gd * vy0, fd * z0 + gd * vz0
 
 
+@nb.njit(cache=True, inline="always")
+def _kepler_row(i, pos, vel, gm, dt):
+    x, y, z, vx, vy, vz = _kepler(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt)
+    pos[i, 0] = x
+    pos[i, 1] = y
+    pos[i, 2] = z
+    vel[i, 0] = vx
+    vel[i, 1] = vy
+    vel[i, 2] = vz
+
+
+@nb.njit(cache=True)
+def _kepler_serial(targets, pos, vel, gm, dt):
+    for t in range(targets.shape[0]):
+        _kepler_row(targets[t], pos, vel, gm, dt)
+
+
 @nb.njit(cache=True, parallel=True)
+def _kepler_parallel(targets, pos, vel, gm, dt):
+    for t in nb.prange(targets.shape[0]):
+        _kepler_row(targets[t], pos, vel, gm, dt)
+
+
 def drift_kepler(targets, pos, vel, gm, dt):
     """Advance ``targets`` by dt along their exact orbits around the star."""
-    for t in nb.prange(targets.shape[0]):
-        i = targets[t]
-        x, y, z, vx, vy, vz = _kepler(
-            pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt
-        )
-        pos[i, 0] = x
-        pos[i, 1] = y
-        pos[i, 2] = z
-        vel[i, 0] = vx
-        vel[i, 1] = vy
-        vel[i, 2] = vz
+    f = _kepler_parallel if len(targets) >= PARALLEL_MIN_ROWS else _kepler_serial
+    f(targets, pos, vel, gm, dt)
 
 
 def star_acceleration(pos: np.ndarray, gm: float) -> np.ndarray:

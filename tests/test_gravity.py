@@ -84,3 +84,39 @@ def test_drift_checks_count_outside_and_non_finite(n):
     out = np.sum((r < 3.0) | (r > 25.0))
     bad = np.sum(~np.isfinite(r) | ~np.all(np.isfinite(vel[rows]), axis=1))
     assert scan_drifted(pos, vel, rows, 3.0, 25.0) == (out, bad) and out > 100 and bad == 2
+
+
+def test_serial_and_parallel_drifts_agree_bitwise():
+    """Below PARALLEL_MIN_ROWS rows a drift runs serially: each particle's arithmetic is the same, so both
+    loops must give bitwise the same positions, velocities and substep counts (here over 3 000 rows of an
+    eccentric, inclined population, a periodic box for the free drift)."""
+    from dustsph import gravity as g
+
+    rng = np.random.default_rng(7)
+    n = 3000
+    r = rng.uniform(0.05, 3.0, n)
+    pos = rng.normal(size=(n, 3))
+    pos *= (r / np.linalg.norm(pos, axis=1))[:, None]
+    vel = rng.normal(size=(n, 3))
+    vel *= (np.sqrt(1 / r) * rng.uniform(0.6, 1.3, n) / np.linalg.norm(vel, axis=1))[:, None]
+    h = rng.uniform(0.01, 0.1, n)
+    t = rng.permutation(n)[: n - 100]  # a subset, out of order
+    box = np.array([2.0, 0.0, 3.0])
+    runs = {
+        "kepler": lambda f, p, v, ns: f(t, p, v, 1.0, 0.3),
+        "leapfrog": lambda f, p, v, ns: f(t, p, v, h, 1.0, 0.2, 0.05, 0.3, ns),
+        "free": lambda f, p, v, ns: f(t, p, v, 0.7, box),
+    }
+    for name, call in runs.items():
+        out = []
+        for f in (getattr(g, f"_{name}_serial"), getattr(g, f"_{name}_parallel")):
+            p, v, ns = pos.copy(), vel.copy(), np.zeros(len(t), np.int64)
+            call(f, p, v, ns)
+            out.append((p, v, ns))
+        assert not np.array_equal(out[0][0], pos), name  # it moved them
+        for a, b in zip(out[0], out[1]):
+            np.testing.assert_array_equal(a, b, err_msg=name)
+    assert out[0][2].max() == 0  # the free drift has no substeps
+    nsub = np.zeros(len(t), np.int64)
+    g._leapfrog_serial(t, pos.copy(), vel.copy(), h, 1.0, 0.2, 0.05, 0.3, nsub)
+    assert nsub.min() >= 1 and nsub.max() > 1
