@@ -27,6 +27,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
 from .neighbours import separation
 from .particles import DUST, GAS
 

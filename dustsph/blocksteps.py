@@ -14,7 +14,10 @@ import time as _time
 import numba as nb
 import numpy as np
 
-from . import checks
+from . import (
+    checks,
+    jitcache,  # noqa: F401  (numba's cache saves locked)
+)
 from .errors import SimulationError
 from .evaluation import evaluate
 from .integrate import MAX_BIN, compact, damp, drift, kick_block

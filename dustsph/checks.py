@@ -11,6 +11,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
 from .errors import SimulationError
 
 # below this many rows a serial pass: alone the crossover lies near 5 000 rows, but every parallel region

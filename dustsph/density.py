@@ -16,6 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
 from .kernel import dwk_select, own_kernel_values, support, wk_select
 from .neighbours import (
     CHUNKS,

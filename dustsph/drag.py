@@ -49,7 +49,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from . import units
+from . import (
+    jitcache,  # noqa: F401  (numba's cache saves locked)
+    units,
+)
 from .kernel import drag_kernel_k, drag_kernel_select
 from .neighbours import CHUNKS, separation
 from .particles import DUST

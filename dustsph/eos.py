@@ -10,6 +10,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
+
 EOS_CODES = {"isothermal": 0, "power-law": 1}
 
 

@@ -14,7 +14,10 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from . import units
+from . import (
+    jitcache,  # noqa: F401  (numba's cache saves locked)
+    units,
+)
 from .checks import check_finite
 from .density import SEARCH_FACTOR, HConvergenceError, compute_densities, neighbours_and_h, next_search_factor
 from .drag import (

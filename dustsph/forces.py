@@ -34,6 +34,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
 from .kernel import pair_gradients
 from .neighbours import CHUNKS, separation
 from .particles import GAS

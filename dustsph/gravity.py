@@ -22,6 +22,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
+
 
 @nb.njit(cache=True, inline="always")
 def _grav(x, y, z, gm):
@@ -43,6 +45,16 @@ def substep_count(x, y, z, h, gm, c_g, c_orb, dt):
 # below this many rows a drift runs serially: alone the crossover lies near 1 000 rows, and a parallel region
 # on cores shared with other runs waits for its threads (benchmarks/README.md)
 PARALLEL_MIN_ROWS = 2000
+
+
+@nb.njit(cache=True, inline="always")
+def _store(i, pos, vel, x, y, z, vx, vy, vz):
+    pos[i, 0] = x
+    pos[i, 1] = y
+    pos[i, 2] = z
+    vel[i, 0] = vx
+    vel[i, 1] = vy
+    vel[i, 2] = vz
 
 
 @nb.njit(cache=True, inline="always")
@@ -68,12 +80,7 @@ def _leapfrog_row(i, pos, vel, h, gm, c_g, c_orb, dt):
         vx += 0.5 * d * gx
         vy += 0.5 * d * gy
         vz += 0.5 * d * gz
-    pos[i, 0] = x
-    pos[i, 1] = y
-    pos[i, 2] = z
-    vel[i, 0] = vx
-    vel[i, 1] = vy
-    vel[i, 2] = vz
+    _store(i, pos, vel, x, y, z, vx, vy, vz)
     return n
 
 
@@ -245,12 +252,7 @@ def _kepler(x0, y0, z0, vx0, vy0, vz0, gm, dt):
 @nb.njit(cache=True, inline="always")
 def _kepler_row(i, pos, vel, gm, dt):
     x, y, z, vx, vy, vz = _kepler(pos[i, 0], pos[i, 1], pos[i, 2], vel[i, 0], vel[i, 1], vel[i, 2], gm, dt)
-    pos[i, 0] = x
-    pos[i, 1] = y
-    pos[i, 2] = z
-    vel[i, 0] = vx
-    vel[i, 1] = vy
-    vel[i, 2] = vz
+    _store(i, pos, vel, x, y, z, vx, vy, vz)
 
 
 @nb.njit(cache=True)

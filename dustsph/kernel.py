@@ -14,6 +14,8 @@ import math
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
+
 CNORM = 1.0 / math.pi
 CDRAG = 10.0 / (9.0 * math.pi)
 RADIUS = 2.0  # support in units of h

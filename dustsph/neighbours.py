@@ -27,6 +27,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from . import jitcache  # noqa: F401  (numba's cache saves locked)
+
 LEAF = 12
 # the targets of a pair loop (densities, forces, drag) are split into this many chunks, each with its own
 # buffers for the gathered pairs; their results do not depend on it

@@ -43,19 +43,26 @@ def test_kepler_returns_after_whole_periods():
     assert np.allclose(pos[0], [0.5, 0.0, 0.0], atol=1e-9)
 
 
+def _population(rng, n):
+    """Positions and velocities of n particles at r = 0.05-3 in random directions, with 0.6-1.3 times the
+    circular speed (eccentric, inclined orbits)."""
+    r = rng.uniform(0.05, 3.0, n)
+    pos = rng.normal(size=(n, 3))
+    pos *= (r / np.linalg.norm(pos, axis=1))[:, None]
+    vel = rng.normal(size=(n, 3))
+    vel *= (np.sqrt(1 / r) * rng.uniform(0.6, 1.3, n) / np.linalg.norm(vel, axis=1))[:, None]
+    return pos, vel
+
+
 @pytest.mark.parametrize("omega_dt", [1e-4, 0.003, 0.05])
 def test_short_drifts_compose_exactly(omega_dt):
     """Block substeps drift by Omega dt < 1e-3, where the Lagrange f, g series replaces the universal-variable
     solve, or by Omega dt < 0.1, where the solve starts from the series inversion of Kepler's equation and
     stops one Newton step early: 1000 short drifts must equal one long (universal-variable) drift to
     round-off."""
-    rng = np.random.default_rng(4)
     n = 200
-    r = rng.uniform(0.05, 3.0, n)
-    pos = rng.normal(size=(n, 3))
-    pos *= (r / np.linalg.norm(pos, axis=1))[:, None]
-    vel = rng.normal(size=(n, 3))
-    vel *= (np.sqrt(1 / r) * rng.uniform(0.6, 1.3, n) / np.linalg.norm(vel, axis=1))[:, None]
+    pos, vel = _population(np.random.default_rng(4), n)
+    r = np.linalg.norm(pos, axis=1)
     dt = omega_dt * 0.05**1.5  # Omega dt <= omega_dt for every orbit here
     t = np.arange(n)
     a_pos, a_vel = pos.copy(), vel.copy()
@@ -94,11 +101,7 @@ def test_serial_and_parallel_drifts_agree_bitwise():
 
     rng = np.random.default_rng(7)
     n = 3000
-    r = rng.uniform(0.05, 3.0, n)
-    pos = rng.normal(size=(n, 3))
-    pos *= (r / np.linalg.norm(pos, axis=1))[:, None]
-    vel = rng.normal(size=(n, 3))
-    vel *= (np.sqrt(1 / r) * rng.uniform(0.6, 1.3, n) / np.linalg.norm(vel, axis=1))[:, None]
+    pos, vel = _population(rng, n)
     h = rng.uniform(0.01, 0.1, n)
     t = rng.permutation(n)[: n - 100]  # a subset, out of order
     box = np.array([2.0, 0.0, 3.0])

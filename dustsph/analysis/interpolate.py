@@ -41,6 +41,7 @@ import numba as nb
 import numpy as np
 from numba import prange
 
+from .. import jitcache  # noqa: F401  (numba's cache saves locked)
 from ..kernel import C_M6, CNORM, kernel_code, kernel_wk, support, wk
 
 __all__ = [
