@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -92,11 +93,21 @@ def test_sigterm_at_three_random_moments_resumes_bitwise(disc_ic, reference, tmp
     moments = [rng.uniform(a, a + 0.2) for a in (0.1, 0.3, 0.5)]  # spread; the load varies the speed
     for k, frac in enumerate(moments):
         rundir = tmp_path / f"term{k}"
-        proc = _start(_run_args(ic, rundir))
-        _wait_for_start(rundir, proc)
-        time.sleep(frac * loop_wall)
-        proc.send_signal(signal.SIGTERM)
-        out, err = proc.communicate(timeout=300)
+        for _ in range(3):
+            shutil.rmtree(rundir, ignore_errors=True)
+            proc = _start(_run_args(ic, rundir))
+            t0 = _wait_for_start(rundir, proc)
+            time.sleep(frac * loop_wall)
+            proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=300)
+            done = proc.returncode == 0 and len(list_snapshots(rundir)) == 3
+            if not done and proc.returncode != -signal.SIGTERM:
+                break
+            # the signal came after the stepping loop (the run ended, or the signal's default action killed
+            # it after the loop had given the handler back): the reference's loop was slower than this one's
+            # (it compiled kernels, or another process had the cores); time the loop again, from this run
+            loop_wall = time.monotonic() - t0
+            print(f"SIGTERM at {frac:.2f} came after the end; the loop takes {loop_wall:.2f} s now")
         print(f"SIGTERM at {frac:.2f} of the loop ({frac * loop_wall:.2f} s): exit {proc.returncode}", end="")
         assert proc.returncode == EXIT_INTERRUPTED, (frac, err)
         assert "SIGTERM received" in err and err.strip().splitlines()[-1].startswith("dustsph: interrupted: ")
