@@ -1,7 +1,7 @@
 """numba's cache saves are serialised across processes (dustsph.jitcache): without the lock, processes that
 compile different signatures of one cached function at once can leave its index naming one signature and
-the data file holding another's machine code (seen as wrong sums and a failed unboxing in 3 of 24 rounds
-of the four processes below)."""
+the data file holding another's machine code, which a later load runs on the wrong types (how often, with
+the four processes below: benchmarks/README.md)."""
 
 from __future__ import annotations
 
