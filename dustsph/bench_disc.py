@@ -24,7 +24,8 @@ times (the thread counts alternating) and the fastest run is reported, the walls
 on a shared machine the fastest is the least disturbed. With ``--concurrent K`` K copies of each case then run
 at once (``concurrent``: their walls and the largest against the fastest alone). The 2-thread cases are
 compared with issue 23's targets (:data:`TARGETS`: BF05's high resolution, >= 160 000 gas particles inside 1
-au, has its own rate and memory target; printed, and under ``targets`` in the JSON). ``openmp`` records the
+au, has its own rate and memory target, and beside them the rate per update that the 15 000 yr per wall hour
+asks of the 25 000 + 25 000 disc; printed, and under ``targets`` in the JSON). ``openmp`` records the
 spin setting of OpenMP's idle threads that the runs had (``GOMP_SPINCOUNT``, ``OMP_WAIT_POLICY``; see
 :mod:`dustsph`).
 """
@@ -56,8 +57,12 @@ TARGETS = {
     "concurrent_ratio": 3.0,  # each of two such runs at once on the same cores, against its wall alone
     "rss_end_over_100yr": 1.10,  # R_in < 1 au over >= 1000 yr: peak RSS at the end against after 100 yr
     "hires_n_gas": 160000,  # BF05's high resolution (R_in < 1 au, this many gas particles or more):
-    "hires_yr_per_wall_hour": 1500.0,  # its own rate target instead of the one above
+    "hires_yr_per_wall_hour": 1500.0,  # its own rate target instead of the one above (kept, printed)
     "hires_peak_rss_mb": 1500.0,
+    # what the 1 500 meant, checked beside it: the rate per update that 15 000 yr per wall hour asks of the
+    # 25 000 + 25 000 disc at R_in = 0.5 au (25 652 788 updates over 1 000 yr, 2 cores); 1 500 itself asks
+    # more per update than the 90 000 at R_in = 5 au (its row's note; benchmarks/README.md)
+    "hires_updates_per_s_per_core": 15000.0 * 25652.788 / 3600.0 / 2.0,
 }
 
 
@@ -254,8 +259,22 @@ def targets(cases: list[dict]) -> list[dict]:
             }
             if c["simulated_yr"] < 100.0 and not hires:
                 row["note"] = f"over {c['simulated_yr']:g} yr; the target is over >= 100 yr (--years-inner)"
+            if hires and c.get("particle_updates") and c["simulated_yr"] > 0:
+                need = TARGETS[key] * c["particle_updates"] / c["simulated_yr"] / 3600.0 / c["threads"]
+                row["note"] = f"asks {need:,.0f} updates per s per core at this run's updates per yr"
             rows.append(row)
             if hires:
+                v = c["updates_per_s_per_core"]
+                rows.append(
+                    {
+                        "case": row["case"],
+                        "quantity": "updates_per_s_per_core",
+                        "target": f">= {TARGETS['hires_updates_per_s_per_core']:.0f}",
+                        "value": v,
+                        "met": v >= TARGETS["hires_updates_per_s_per_core"],
+                        "note": "the rate per update that 15 000 yr per wall hour asks at 25 000 + 25 000",
+                    }
+                )
                 v = c["peak_rss_mb"]
                 rows.append(
                     {

@@ -353,7 +353,8 @@ def test_openmp_spin_default(given, expected):
 def test_bench_disc_targets_per_case():
     """Each case is compared with the targets of issue 23 that name it: R_in >= 1 au the rate per core,
     R_in < 1 au the simulated years per wall hour (BF05's high resolution, >= 160 000 gas, its own 1 500 and
-    1.5 GB), runs of >= 1000 yr the peak RSS at the end against that after 100 yr."""
+    1.5 GB, and the rate per update that the 15 000 asks of the 25 000 + 25 000 disc), runs of >= 1000 yr the
+    peak RSS at the end against that after 100 yr."""
     from dustsph.bench_disc import targets
 
     base = {"threads": 2, "updates_per_s_per_core": 1.0, "peak_rss_mb": 330.0}
@@ -372,6 +373,8 @@ def test_bench_disc_targets_per_case():
             "N_gas": 160000,
             "simulated_yr": 20.0,
             "yr_per_wall_hour": 429.0,
+            "updates_per_s_per_core": 60000.0,
+            "particle_updates": 13_500_000,
             "peak_rss_mb": 1002.0,
             "peak_rss_mb_at_100yr": None,
         },
@@ -386,15 +389,19 @@ def test_bench_disc_targets_per_case():
         },
         {**base, "R_in_au": 5.0, "N_gas": 25000, "simulated_yr": 100.0, "threads": 1},  # 1 thread: none
     ]
-    rows = [(t["case"], t["quantity"], t["target"], t["met"]) for t in targets(cases)]
+    met = targets(cases)
+    rows = [(t["case"], t["quantity"], t["target"], t["met"]) for t in met]
     assert rows == [
         ("R_in = 0.5 au", "yr_per_wall_hour", ">= 15000", True),
         ("R_in = 0.5 au", "rss_end_over_100yr", "<= 1.1", True),  # 330 / 320
         ("R_in = 0.5 au, 160000 gas", "yr_per_wall_hour", ">= 1500", False),
+        ("R_in = 0.5 au, 160000 gas", "updates_per_s_per_core", ">= 53443", True),  # 60 000
         ("R_in = 0.5 au, 160000 gas", "peak_rss_mb", "<= 1500", True),
         ("R_in = 0.5 au", "yr_per_wall_hour", ">= 15000", True),
         ("R_in = 0.5 au", "rss_end_over_100yr", "<= 1.1", False),  # 400 / 320
     ]
+    # the literal 1 500 says what it asks per core of this run's 675 000 updates per yr
+    assert met[2]["note"] == "asks 140,625 updates per s per core at this run's updates per yr"
 
 
 def test_bench_disc_peak_rss_after_100_yr():
